@@ -1,0 +1,256 @@
+"""Leg kinematics of ASTERISK, vectorised over any leading dimensions.
+
+Frames and conventions
+----------------------
+Body frame B: origin at the body centre; x normal to the body plane, towards the ladder; z up along
+the body plane (towards leg 0); y = z × x. In the side view used by the paper (x to the right,
+z up), angles are measured from +z, positive clockwise (towards +x), as in paper III-D.1.
+
+Leg i is mounted at angle φ_i from +z towards +y; J1 sits at ``body_radius · u(φ_i)`` with
+u(ψ) = (0, sin ψ, cos ψ) and turns about x: the leg's azimuth is ψ = φ_i + q1. J2 sits ``coxa``
+further along u(ψ). J2 and J3 turn about the axis perpendicular to u(ψ) in the body plane; with
+q2 = q3 = 0 the leg is stretched radially, positive q2 lifts the femur towards +x (the ladder),
+q3 is measured from the femur in the same sense. The foot point is the centre of the U-shaped
+hook, ``tibia`` beyond J3::
+
+    a = coxa + femur·cos q2 + tibia·cos(q2 + q3)      (along u(ψ), from J1)
+    b = femur·sin q2 + tibia·sin(q2 + q3)             (along x)
+    p = J1 + a·u(ψ) + b·x
+
+Arrays: joint angles ``q`` have shape ``(..., 6, 3)`` (legs, joints J1–J3) in rad; positions have
+shape ``(..., 6, 3)`` (legs, x y z) in m. Leading dimensions (ticks, samples) broadcast.
+
+Inverse kinematics branch choice (continuous and documented)
+------------------------------------------------------------
+* J1: the leg plane through J1 and the target gives two azimuths, ψ and ψ + π (the second with the
+  target "behind" J1 along u, i.e. a leg folded back over the body centre). The one whose q1 is
+  nearer to a reference angle is taken: by default the ladder posture ``joints.ladder_q1``; a
+  controller passes the measured q1, so the choice is continuous along a trajectory. When the
+  target lies on the J1 axis, the reference q1 is kept.
+* J3: the knee branch is fixed for every leg by ``leg.elbow`` (q3 >= 0 for +1), so the solution is
+  continuous everywhere inside the workspace; the branches meet only at the stretched boundary.
+* A target out of reach is moved to the nearest point of the leg's reachable annulus in the leg
+  plane, and joint angles outside the joint ranges are clamped; both are reported per leg in
+  :class:`IKSolution` (``reachable``), never returned silently.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from asterisk_logs.errors import UnreachableError
+from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
+
+__all__ = [
+    "FloatArray",
+    "IKSolution",
+    "Kinematics",
+    "kinematics",
+    "side_angle_deg",
+]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _wrap(angle: FloatArray) -> FloatArray:
+    """Wrap angles to [-π, π)."""
+    return np.asarray((angle + math.pi) % _TWO_PI - math.pi, dtype=np.float64)
+
+
+def side_angle_deg(x: FloatArray | float, z: FloatArray | float) -> FloatArray:
+    """Angle of a side-view vector (x, z) from +z, clockwise positive, in degrees (paper III-D.1)."""
+    return np.degrees(np.arctan2(x, z))
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """Joint angles for foot targets, with what had to be changed to get them.
+
+    ``q``: (..., 6, 3) rad, always finite and inside the joint ranges.
+    ``in_reach``: (..., 6) the target lies in the leg's reachable annulus.
+    ``in_range``: (..., 6) the exact solution was inside the joint ranges (no clamping).
+    ``excess_m``: (..., 6) how far the target lies outside the reachable annulus [m] (0 inside).
+    """
+
+    q: FloatArray
+    in_reach: BoolArray
+    in_range: BoolArray
+    excess_m: FloatArray
+
+    @property
+    def reachable(self) -> BoolArray:
+        """(..., 6) the target is reached exactly: in reach and within joint ranges."""
+        return np.asarray(self.in_reach & self.in_range)
+
+    def raise_if_unreachable(self) -> None:
+        """Raise :class:`UnreachableError` naming the first leg whose target was not reached."""
+        bad = np.argwhere(~self.reachable)
+        if bad.size:
+            leg = int(bad[0][-1])
+            why = "out of reach" if not bool(self.in_reach[tuple(bad[0])]) else "outside the joint ranges"
+            raise UnreachableError(
+                f"foot target of leg {leg} is {why} ({len(bad)} target(s) in all)",
+                "move the target closer to the leg or widen joints.minimum/maximum",
+            )
+
+
+class Kinematics:
+    """Forward/inverse kinematics, Jacobian and foot directions for one RobotModel.
+
+    Build it once (``kinematics(model)`` caches it) and call it on arrays of any leading shape.
+    """
+
+    def __init__(self, model: RobotModel) -> None:
+        self.model = model
+        phi = np.asarray(model.mount_angles_rad, dtype=np.float64)
+        self.phi = phi
+        self.j1_y = model.body_radius_m * np.sin(phi)
+        self.j1_z = model.body_radius_m * np.cos(phi)
+        self.l1 = model.coxa_m
+        self.l2 = model.femur_m
+        self.l3 = model.tibia_m
+        self.elbow = float(model.elbow)
+        self.hook_sides = np.asarray(model.hook_sides, dtype=np.float64)
+        self.q_min = np.asarray(model.joint_min_rad, dtype=np.float64)
+        self.q_max = np.asarray(model.joint_max_rad, dtype=np.float64)
+        self.q1_ref = np.asarray(model.ladder_q1_rad, dtype=np.float64)
+        # Reachable annulus of the two-link J2-J3 chain.
+        self.reach_max = self.l2 + self.l3
+        self.reach_min = abs(self.l2 - self.l3)
+
+    # ----------------------------------------------------------------- forward
+    def _planar(self, q: FloatArray) -> tuple[FloatArray, ...]:
+        """Shared terms of FK: sin/cos of ψ, q2, q2+q3 and the in-plane coordinates a, b."""
+        psi = self.phi + q[..., 0]
+        q2 = q[..., 1]
+        q23 = q2 + q[..., 2]
+        sp, cp = np.sin(psi), np.cos(psi)
+        s2, c2 = np.sin(q2), np.cos(q2)
+        s23, c23 = np.sin(q23), np.cos(q23)
+        a = self.l1 + self.l2 * c2 + self.l3 * c23
+        b = self.l2 * s2 + self.l3 * s23
+        return sp, cp, s2, c2, s23, c23, a, b
+
+    def forward(self, q: FloatArray) -> FloatArray:
+        """Foot (hook centre) positions (..., 6, 3) [m] in the body frame for joint angles q."""
+        sp, cp, _, _, _, _, a, b = self._planar(np.asarray(q, dtype=np.float64))
+        return np.stack((b, self.j1_y + a * sp, self.j1_z + a * cp), axis=-1)
+
+    def joint_positions(self, q: FloatArray) -> FloatArray:
+        """Positions of J1, J2, J3 and the foot, shape (..., 6, 4, 3) [m], for drawing the legs."""
+        q = np.asarray(q, dtype=np.float64)
+        sp, cp, s2, c2, _, _, a, b = self._planar(q)
+        zeros = np.zeros_like(a)
+        radial = (zeros, self.l1 + zeros, self.l1 + self.l2 * c2, a)
+        normal = (zeros, zeros, self.l2 * s2, b)
+        points = [
+            np.stack((n, self.j1_y + r * sp, self.j1_z + r * cp), axis=-1)
+            for r, n in zip(radial, normal, strict=True)
+        ]
+        return np.stack(points, axis=-2)
+
+    def jacobian(self, q: FloatArray) -> FloatArray:
+        """Foot Jacobian ∂p/∂q, shape (..., 6, 3, 3): rows x y z [m], columns J1 J2 J3 [rad]."""
+        sp, cp, s2, c2, s23, c23, a, b = self._planar(np.asarray(q, dtype=np.float64))
+        zeros = np.zeros_like(a)
+        # ∂u/∂ψ = (0, cos ψ, -sin ψ); ∂(a, b)/∂q2 = (-b, a - coxa); ∂(a, b)/∂q3 = l3·(-s23, c23).
+        a3 = -self.l3 * s23
+        b3 = self.l3 * c23
+        col1 = (zeros, a * cp, -a * sp)
+        col2 = (a - self.l1, -b * sp, -b * cp)
+        col3 = (b3, a3 * sp, a3 * cp)
+        rows = [np.stack((c1, c2_, c3), axis=-1) for c1, c2_, c3 in zip(col1, col2, col3, strict=True)]
+        return np.stack(rows, axis=-2)
+
+    def foot_direction(self, q: FloatArray) -> FloatArray:
+        """Unit vectors (..., 6, 3) along the tibia, from the hook towards J3 (paper IV-B)."""
+        sp, cp, _, _, s23, c23, _, _ = self._planar(np.asarray(q, dtype=np.float64))
+        return np.stack((-s23, -c23 * sp, -c23 * cp), axis=-1)
+
+    def supporting_direction(self, q: FloatArray) -> FloatArray:
+        """Supporting directions (..., 6, 2) as (s_dx, s_dz) unit vectors in the side view.
+
+        The foot direction projected on the x–z plane (the plane perpendicular to the rungs),
+        turned by 90° towards the closed side of the hook: clockwise for hook side +1.
+        """
+        _, cp, _, _, s23, c23, _, _ = self._planar(np.asarray(q, dtype=np.float64))
+        return self._supporting(cp, s23, c23)
+
+    def _supporting(self, cp: FloatArray, s23: FloatArray, c23: FloatArray) -> FloatArray:
+        fx = -s23
+        fz = -c23 * cp
+        norm = np.hypot(fx, fz)
+        # A tibia along y (perpendicular to the side view) has no supporting direction there.
+        safe = np.where(norm > 1e-12, norm, 1.0)
+        side = self.hook_sides / safe
+        return np.stack((fz * side, -fx * side), axis=-1)
+
+    # ----------------------------------------------------------------- inverse
+    def inverse(self, p: FloatArray, q1_ref: FloatArray | None = None) -> IKSolution:
+        """Joint angles (..., 6, 3) placing the feet at ``p`` (..., 6, 3) [m].
+
+        ``q1_ref`` (..., 6) picks the J1 branch (see the module docstring); default: the ladder
+        posture. Out-of-reach targets and joint-range violations are clamped and flagged.
+        """
+        p = np.asarray(p, dtype=np.float64)
+        ref = self.q1_ref if q1_ref is None else np.asarray(q1_ref, dtype=np.float64)
+        return self._inverse(p[..., 0], p[..., 1], p[..., 2], ref)
+
+    def _inverse(self, px: FloatArray, py: FloatArray, pz: FloatArray, ref: FloatArray) -> IKSolution:
+        dy = py - self.j1_y
+        dz = pz - self.j1_z
+        rho = np.hypot(dy, dz)
+        psi = np.arctan2(dy, dz)
+        q1a = _wrap(psi - self.phi)
+        q1b = _wrap(q1a + math.pi)
+        use_b = np.abs(_wrap(q1b - ref)) < np.abs(_wrap(q1a - ref))
+        on_axis = rho < 1e-9
+        q1 = np.where(on_axis, ref, np.where(use_b, q1b, q1a))
+        a = np.where(use_b & ~on_axis, -rho, rho) - self.l1
+        b = px
+        d2 = a * a + b * b
+        c3 = (d2 - self.l2 * self.l2 - self.l3 * self.l3) / (2.0 * self.l2 * self.l3)
+        in_reach = np.abs(c3) <= 1.0
+        dist = np.sqrt(d2)
+        excess = np.maximum(dist - self.reach_max, 0.0) + np.maximum(self.reach_min - dist, 0.0)
+        c3 = np.clip(c3, -1.0, 1.0)
+        q3 = self.elbow * np.arccos(c3)
+        q2 = _wrap(np.arctan2(b, a) - np.arctan2(self.l3 * np.sin(q3), self.l2 + self.l3 * c3))
+        q = np.stack((q1, q2, q3), axis=-1)
+        clamped = np.clip(q, self.q_min, self.q_max)
+        in_range = np.all(clamped == q, axis=-1)
+        return IKSolution(
+            q=clamped,
+            in_reach=np.asarray(in_reach),
+            in_range=np.asarray(in_range),
+            excess_m=np.asarray(excess, dtype=np.float64),
+        )
+
+    def clamp(self, q: FloatArray) -> FloatArray:
+        """Clamp joint angles (..., 6, 3) into the joint ranges."""
+        return np.clip(np.asarray(q, dtype=np.float64), self.q_min, self.q_max)
+
+    def within_limits(self, q: FloatArray) -> BoolArray:
+        """(..., 6) every joint of the leg is inside its range."""
+        q = np.asarray(q, dtype=np.float64)
+        return np.asarray(np.all((q >= self.q_min) & (q <= self.q_max), axis=-1))
+
+
+@functools.cache
+def kinematics(model: RobotModel) -> Kinematics:
+    """Return the (cached) Kinematics of a model."""
+    return Kinematics(model)
+
+
+def check_shape(q: FloatArray, name: str = "q") -> None:
+    """Raise ValueError unless ``q`` ends in (6, 3)."""
+    if q.shape[-2:] != (N_LEGS, N_JOINTS):
+        raise ValueError(f"{name} must have shape (..., {N_LEGS}, {N_JOINTS}), got {q.shape}")
