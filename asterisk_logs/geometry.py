@@ -22,6 +22,8 @@ from asterisk_logs.units import GRAVITY_M_S2, UNIT_TO_SI
 
 __all__ = [
     "GEOMETRY_SCHEMA",
+    "LOWER_LEGS",
+    "UPPER_LEGS",
     "N_JOINTS",
     "N_LEGS",
     "Ladder",
@@ -33,6 +35,9 @@ __all__ = [
 
 N_LEGS = 6
 N_JOINTS = 3
+#: Legs on the upper rung (mid upper, upper left, upper right) and on the lower rung (paper Fig. 2).
+UPPER_LEGS = (0, 1, 5)
+LOWER_LEGS = (2, 3, 4)
 #: Major version of the geometry file layout this code reads.
 GEOMETRY_SCHEMA = 1
 

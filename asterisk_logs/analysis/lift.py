@@ -14,14 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from asterisk_logs.geometry import RobotModel
+from asterisk_logs.geometry import LOWER_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import BoolArray, FloatArray, kinematics
 
 __all__ = ["LOWER_LEGS", "UPPER_LEGS", "LiftPostures", "lift_postures", "lift_targets"]
-
-#: Legs on the upper rung (mid upper, upper left, upper right) and on the lower rung.
-UPPER_LEGS = (0, 1, 5)
-LOWER_LEGS = (2, 3, 4)
 _UPPER = np.array([leg in UPPER_LEGS for leg in range(6)])
 
 

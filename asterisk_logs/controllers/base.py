@@ -1,0 +1,168 @@
+"""The Controller protocol, its per-tick state record, and parameter handling.
+
+A controller is a plain object: each tick it is given the measured joint angles (rad, shape
+(6, 3)) and the body motion demanded by the gait for this sample (d_move, m), and returns the
+joint commands. It never reads a clock, a file or a global, so the same object runs live, in
+simulation and in replay. What it computed on the tick is exposed as a ControllerState record.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar, Protocol, Self, runtime_checkable
+
+import numpy as np
+
+from asterisk_logs.errors import ParameterError
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.kinematics import BoolArray, FloatArray
+
+__all__ = [
+    "Controller",
+    "ControllerParams",
+    "ControllerState",
+    "param",
+    "parse_overrides",
+]
+
+
+def param(default: float, unit: str, source: str) -> Any:
+    """A parameter field with its unit and source, for the frozen parameter dataclasses."""
+    return field(default=default, metadata={"unit": unit, "source": source})
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Base of the per-controller frozen parameter dataclasses (fields made with ``param``)."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ParameterError(f"parameter {f.name} is {value!r}", "give a finite number")
+
+    def with_overrides(self, overrides: Mapping[str, float | str]) -> Self:
+        """Return a copy with parameters changed by name (``{"K1z": 0.2}``), validated."""
+        known = {f.name: f for f in fields(self)}
+        changes: dict[str, float] = {}
+        for name, raw in overrides.items():
+            if name not in known:
+                raise ParameterError(
+                    f"unknown parameter {name!r} for {type(self).__name__}",
+                    f"use one of {', '.join(known)}",
+                )
+            try:
+                changes[name] = float(raw)
+            except ValueError as err:
+                unit = known[name].metadata.get("unit", "")
+                raise ParameterError(
+                    f"parameter {name} = {raw!r} is not a number",
+                    f"give a number in {unit}" if unit else "give a number",
+                ) from err
+        return dataclasses.replace(self, **changes)
+
+    def describe(self) -> list[dict[str, Any]]:
+        """Every parameter with its value, unit and source (for logs and ``--help``)."""
+        return [
+            {
+                "name": f.name,
+                "value": getattr(self, f.name),
+                "unit": f.metadata.get("unit", ""),
+                "source": f.metadata.get("source", ""),
+            }
+            for f in fields(self)
+        ]
+
+
+def parse_overrides(items: list[str]) -> dict[str, str]:
+    """Parse ``["K1z=0.2", "r=0.02"]`` into a mapping; raise ParameterError if malformed."""
+    out: dict[str, str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise ParameterError(f"override {item!r} is not NAME=VALUE", "write it like K1z=0.2")
+        out[name.strip()] = value.strip()
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerState:
+    """What a controller computed on one tick (SI units, body frame, legs 0–5).
+
+    Per leg: ``p`` measured foot positions (6, 3) [m]; ``p_d`` commanded foot positions for the
+    next sample (6, 3) [m]; ``e`` = p - p_d of this sample (6, 3) [m]; ``E`` = √(e_x² + e_z²)
+    (6,) [m]; ``s_d`` supporting directions (6, 2) as (x, z); ``s_x``, ``s_z`` support flags
+    (6,) [1]; ``f_m`` force margins (6,) [m, position-error units of eq. (5)]; ``q_cmd`` joint
+    commands (6, 3) [rad]; ``reachable`` (6,) the command reached p_d without clamping.
+    Scalars: ``f_x1``, ``f_x2`` [N]; ``e_zsum`` [m]; ``p_ave`` (2, 2) average (x, z) of the
+    supporting legs of the upper and of the lower rung [m]; ``d_move`` [m per sample];
+    ``z_ref`` reference of the body motion [m] (proposed: Σ d_move; previous: p̂_dz3, the ideal
+    position of the mid lower foot).
+    """
+
+    tick: int
+    p: FloatArray
+    p_d: FloatArray
+    e: FloatArray
+    E: FloatArray
+    s_d: FloatArray
+    s_x: FloatArray
+    s_z: FloatArray
+    f_m: FloatArray
+    q_cmd: FloatArray
+    reachable: BoolArray
+    f_x1: float
+    f_x2: float
+    e_zsum: float
+    p_ave: FloatArray
+    d_move: float
+    z_ref: float
+
+    ARRAY_FIELDS: ClassVar[tuple[str, ...]] = (
+        "p", "p_d", "e", "E", "s_d", "s_x", "s_z", "f_m", "q_cmd", "reachable", "p_ave",
+    )
+    SCALAR_FIELDS: ClassVar[tuple[str, ...]] = (
+        "tick", "f_x1", "f_x2", "e_zsum", "d_move", "z_ref",
+    )
+
+    def identical(self, other: ControllerState) -> bool:
+        """Bit-for-bit equality of every field."""
+        return all(
+            np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAY_FIELDS
+        ) and all(
+            np.asarray(getattr(self, n)).tobytes() == np.asarray(getattr(other, n)).tobytes()
+            for n in self.SCALAR_FIELDS
+        )
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What every controller offers: used unchanged live, in simulation and in replay."""
+
+    name: str
+    model: RobotModel
+
+    @property
+    def params(self) -> ControllerParams:
+        """The controller's frozen parameters."""
+        ...
+
+    def reset(self, q_measured: FloatArray) -> None:
+        """Start from the measured posture: the commanded foot positions become the measured ones."""
+        ...
+
+    def step(self, q_measured: FloatArray, d_move: float) -> FloatArray:
+        """One control period: measured angles (6, 3) [rad], body motion [m] -> commands (6, 3)."""
+        ...
+
+    @property
+    def state(self) -> ControllerState:
+        """The record of the last step."""
+        ...
+
+    def restore(self, state: ControllerState) -> None:
+        """Continue as if ``state`` had been the last step (forced replay)."""
+        ...

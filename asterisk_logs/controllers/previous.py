@@ -1,0 +1,84 @@
+"""The earlier three-leg method the paper compares with: equations (10), (11) with (8).
+
+The upper left and right legs (1, 5) and the mid lower leg (3) support the robot; leg 3 follows
+the reference p̂_dz3 (the ideal position of the mid lower foot, moving at the reference speed);
+legs 1 and 5 hold K3 times leg 3's tracking error. The other legs are kept from pressing on the
+rungs (paper IV-E.1): they follow the body motion with zero position error (gain K_free).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from asterisk_logs.controllers.base import ControllerParams, param
+from asterisk_logs.controllers.footspace import FootSpaceController, Measurement, Update
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.kinematics import FloatArray
+
+__all__ = ["PreviousParams", "ThreeLegController"]
+
+_PAPER = "paper IV-E.2"
+#: Supporting legs of the previous method: upper left, mid lower, upper right.
+SUPPORT_LEGS = (1, 3, 5)
+REFERENCE_LEG = 3
+
+
+@dataclass(frozen=True)
+class PreviousParams(ControllerParams):
+    """Parameters of the previous method (gains per sample, dimensionless)."""
+
+    K1: float = param(0.1, "1", _PAPER)
+    K2: float = param(0.1, "1", _PAPER)
+    K3: float = param(1.2, "1", _PAPER + " (ratio of upper-leg to lower-leg load)")
+    K1x: float = param(0.1, "1", "paper IV-E.1 (x by eq. (8)); value of IV-D")
+    K_free: float = param(
+        0.5, "1", "not in the paper: zero-error gain of the non-supporting legs, = K2x/K2z of IV-D"
+    )
+    r: float = param(0.020, "m", "paper IV-D; only for the f_m record of eq. (5)")
+
+
+class ThreeLegController(FootSpaceController):
+    """Previous method: fixed supporting legs 1, 3, 5 balanced on the mid lower leg's error."""
+
+    name: ClassVar[str] = "previous"
+    params_type: ClassVar[type[PreviousParams]] = PreviousParams
+
+    def __init__(self, model: RobotModel, params: PreviousParams | None = None) -> None:
+        super().__init__(model, params or PreviousParams())
+        self.p: PreviousParams = self._params  # type: ignore[assignment]
+        self.support = np.zeros(6)
+        self.support[list(SUPPORT_LEGS)] = 1.0
+
+    def initial_reference(self, p: FloatArray) -> float:
+        """p̂_dz3 starts at the measured height of the mid lower foot."""
+        return float(p[REFERENCE_LEG, 2])
+
+    def update(self, m: Measurement, d_move: float, z_ref: float) -> Update:
+        """Eqs. (10), (11) in z, (8) in x for legs 1, 3, 5; zero-error following for 0, 2, 4."""
+        p = self.p
+        track = z_ref - m.p_z[REFERENCE_LEG]  # p̂_dz3 − p_z3
+        p_dz = m.p_dz + d_move + p.K_free * (0.0 - m.e_z)
+        p_dz[REFERENCE_LEG] = m.p_dz[REFERENCE_LEG] + p.K1 * track
+        for leg in (1, 5):
+            p_dz[leg] = m.p_dz[leg] + p.K2 * (p.K3 * track - (m.p_dz[leg] - m.p_z[leg]))
+        on = self.support > 0
+        p_dx = np.where(
+            on,
+            m.p_dx + p.K1x * (self.body_distance_m - m.p_x),
+            m.p_dx + p.K_free * (0.0 - m.e_x),
+        )
+        f_m = self.support * np.sqrt(np.maximum(p.r * p.r - m.e_x * m.e_x, 0.0))
+        ave_x, _ = self.group_average(m.p_x, self.support)
+        ave_z, _ = self.group_average(m.p_z, self.support)
+        return Update(
+            p_dx=p_dx,
+            p_dz=p_dz,
+            s_x=self.support.copy(),
+            s_z=self.support.copy(),
+            f_m=f_m,
+            e_zsum=float(m.e_z[on].sum()),
+            p_ave=np.stack((ave_x, ave_z), axis=-1),
+        )
