@@ -1,0 +1,277 @@
+"""Invariants of the two controllers, their parameters and the registry."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from asterisk_logs import default_model, kinematics
+from asterisk_logs.analysis.lift import lift_postures
+from asterisk_logs.controllers import (
+    REGISTRY,
+    Controller,
+    ControllerState,
+    ForceDistributionController,
+    Measurement,
+    ProposedParams,
+    ThreeLegController,
+    make_controller,
+    parse_overrides,
+    resolve,
+)
+from asterisk_logs.errors import ParameterError, RegistryError
+
+MODEL = default_model()
+K = kinematics(MODEL)
+#: The posture at the start of the lift (hooked on two rungs).
+Q0 = lift_postures(MODEL, 2).q[0]
+NAMES = sorted(REGISTRY)
+
+
+def _noisy_run(ctl: Controller, steps: int, seed: int = 0) -> list[ControllerState]:
+    rng = np.random.default_rng(seed)
+    ctl.reset(Q0)
+    states = []
+    for i in range(steps):
+        q = Q0 + rng.normal(0.0, 0.003, Q0.shape)
+        ctl.step(q, 0.0 if i < 10 else -0.001)
+        states.append(ctl.state)
+    return states
+
+
+def _measurement(rng: np.random.Generator) -> Measurement:
+    p = K.forward(Q0)
+    e = rng.normal(0.0, 0.004, (6, 3))
+    s_d = rng.normal(size=(6, 2))
+    s_d /= np.linalg.norm(s_d, axis=1, keepdims=True)
+    return Measurement(
+        p_x=p[:, 0], p_y=p[:, 1], p_z=p[:, 2], e_x=e[:, 0], e_z=e[:, 2], s_d=s_d,
+        p_dx=p[:, 0] - e[:, 0], p_dz=p[:, 2] - e[:, 2],
+    )
+
+
+# ------------------------------------------------------------------ both controllers
+@pytest.mark.parametrize("name", NAMES)
+def test_zero_error_and_no_motion_leave_commands_unchanged(name: str) -> None:
+    ctl = make_controller(name, MODEL)
+    ctl.reset(Q0)
+    for _ in range(5):
+        q_cmd = ctl.step(Q0, 0.0)
+        np.testing.assert_allclose(q_cmd, Q0, atol=1e-12)
+        np.testing.assert_allclose(ctl.state.p_d, K.forward(Q0), atol=1e-12)
+        assert np.all(ctl.state.reachable)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_same_inputs_give_bit_identical_outputs(name: str) -> None:
+    a = _noisy_run(make_controller(name, MODEL), 60)
+    b = _noisy_run(make_controller(name, MODEL), 60)
+    assert all(x.identical(y) for x, y in zip(a, b, strict=True))
+    c = _noisy_run(make_controller(name, MODEL), 60, seed=1)
+    assert not all(x.identical(y) for x, y in zip(a, c, strict=True))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_restore_continues_exactly(name: str) -> None:
+    rng = np.random.default_rng(3)
+    qs = Q0 + rng.normal(0.0, 0.003, (40, 6, 3))
+    full = make_controller(name, MODEL)
+    full.reset(Q0)
+    states = []
+    for q in qs:
+        full.step(q, -0.001)
+        states.append(full.state)
+    resumed = make_controller(name, MODEL)
+    resumed.restore(states[19])
+    for i in range(20, 40):
+        resumed.step(qs[i], -0.001)
+        assert resumed.state.identical(states[i]), f"tick {i} differs"
+
+
+@pytest.mark.parametrize("name", NAMES)
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), d_move=st.floats(-0.005, 0.005))
+def test_random_states_give_finite_commands_within_ranges(name: str, seed: int, d_move: float) -> None:
+    rng = np.random.default_rng(seed)
+    ctl = make_controller(name, MODEL)
+    ctl.reset(rng.uniform(K.q_min, K.q_max, (6, 3)))
+    for _ in range(5):
+        q = rng.uniform(K.q_min, K.q_max, (6, 3))
+        q_cmd = ctl.step(q, d_move)
+        assert np.all(np.isfinite(q_cmd))
+        assert np.all((q_cmd >= K.q_min) & (q_cmd <= K.q_max))
+        s = ctl.state
+        for field in ControllerState.ARRAY_FIELDS:
+            assert np.all(np.isfinite(np.asarray(getattr(s, field), dtype=float))), field
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_state_record_shapes_and_units(name: str) -> None:
+    ctl = make_controller(name, MODEL)
+    ctl.reset(Q0)
+    ctl.step(Q0, -0.001)
+    s = ctl.state
+    assert s.p.shape == s.p_d.shape == s.e.shape == s.q_cmd.shape == (6, 3)
+    assert s.E.shape == s.s_x.shape == s.s_z.shape == s.f_m.shape == (6,)
+    assert s.s_d.shape == (6, 2) and s.p_ave.shape == (2, 2)
+    assert s.f_x1 == pytest.approx(MODEL.weight_n * 0.1 / 0.3) and s.f_x2 == -s.f_x1
+    assert s.d_move == -0.001 and s.tick == 0
+
+
+# ---------------------------------------------------------------- proposed method
+def test_support_flag_ramp_between_b2_and_b1() -> None:
+    ctl = ForceDistributionController(MODEL, ProposedParams(b1=0.6, b2=0.2))
+    s_dz = np.array([0.9, 0.6, 0.4, 0.2, 0.0, -0.5])
+    s_d = np.stack((np.sqrt(1 - s_dz**2), s_dz), axis=-1)
+    _, s_z = ctl.support_flags(s_d)
+    np.testing.assert_allclose(s_z, [1.0, 1.0, 0.5, 0.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_s_x_follows_sign_of_the_rung_force() -> None:
+    ctl = ForceDistributionController(MODEL)
+    s_d = np.array([[0.5, 0.8], [-0.5, 0.8], [0.5, 0.8], [-0.5, 0.8], [0.6, 0.8], [-0.6, 0.8]])
+    s_x, _ = ctl.support_flags(s_d)
+    # upper legs (0, 1, 5) are pulled towards the ladder (+x), lower legs (2, 3, 4) pushed away
+    np.testing.assert_array_equal(s_x, [1, 0, 0, 1, 0, 0])
+
+
+def test_force_margin_is_eq5_and_zero_past_r() -> None:
+    ctl = ForceDistributionController(MODEL)
+    s_z = np.array([1.0, 0.5, 1.0, 0.0, 1.0, 1.0])
+    e_x = np.array([0.0, 0.012, 0.016, 0.01, 0.02, 0.05])
+    f_m = ctl.force_margin(s_z, e_x)
+    r = 0.02
+    np.testing.assert_allclose(
+        f_m, [r, 0.5 * np.sqrt(r**2 - 0.012**2), np.sqrt(r**2 - 0.016**2), 0.0, 0.0, 0.0]
+    )
+
+
+def test_desired_errors_of_eq6_sum_to_e_zsum() -> None:
+    rng = np.random.default_rng(7)
+    ctl = ForceDistributionController(MODEL, ProposedParams(K1z=1.0))
+    m = _measurement(rng)
+    s_z = np.array([0.0, 1.0, 0.3, 1.0, 0.0, 0.8])
+    f_m = ctl.force_margin(s_z, m.e_x)
+    e_zsum = ctl.load_sum(m.e_z, s_z)
+    assert e_zsum == pytest.approx(m.e_z.sum())
+    _, _, p_ave_z = ctl.average_positions(m, np.ones(6), s_z)
+    p_dz = ctl.z_command(m, s_z, f_m, e_zsum, p_ave_z, 0.0)
+    desired = p_dz - m.p_dz + m.e_z  # with K1z = 1 the new command sets this desired error
+    support = s_z > 0
+    assert desired[support].sum() == pytest.approx(e_zsum, abs=1e-15)
+    np.testing.assert_allclose(desired[support], f_m[support] / f_m[support].sum() * e_zsum)
+
+
+def test_non_supporting_legs_follow_eq7_and_eq9() -> None:
+    rng = np.random.default_rng(11)
+    p = ProposedParams(K2z=0.4, K3z=0.2, K2x=0.3, K3x=0.15)
+    ctl = ForceDistributionController(MODEL, p)
+    m = _measurement(rng)
+    s_z = np.array([0.0, 1.0, 0.0, 1.0, 0.5, 1.0])
+    s_x = np.array([1.0, 0.0, 1.0, 1.0, 0.0, 1.0])
+    f_m = ctl.force_margin(s_z, m.e_x)
+    p_ave, p_ave_x, p_ave_z = ctl.average_positions(m, s_x, s_z)
+    d_move = -0.001
+    p_dz = ctl.z_command(m, s_z, f_m, ctl.load_sum(m.e_z, s_z), p_ave_z, d_move)
+    p_dx = ctl.x_command(m, s_x, p_ave_x)
+    upper_z = m.p_z[[1, 5]].mean()  # supporting upper legs (s_z > 0)
+    lower_z = m.p_z[[3, 4]].mean()
+    assert p_ave[0, 1] == pytest.approx(upper_z) and p_ave[1, 1] == pytest.approx(lower_z)
+    for leg, ave in ((0, upper_z), (2, lower_z)):
+        expect = m.p_dz[leg] + d_move + 0.4 * (0 - m.e_z[leg]) + 0.2 * (ave - m.p_z[leg])
+        assert p_dz[leg] == pytest.approx(expect, abs=1e-15)
+    ave_x_upper = m.p_x[[0, 5]].mean()
+    ave_x_lower = m.p_x[[2, 3]].mean()
+    for leg, ave in ((1, ave_x_upper), (4, ave_x_lower)):
+        expect = m.p_dx[leg] + 0.3 * (0 - m.e_x[leg]) + 0.15 * (ave - m.p_x[leg])
+        assert p_dx[leg] == pytest.approx(expect, abs=1e-15)
+    for leg in (0, 2, 3, 5):  # s_x = 1: eq. (8) towards d
+        expect = m.p_dx[leg] + 0.1 * (0.1 - m.p_x[leg])
+        assert p_dx[leg] == pytest.approx(expect, abs=1e-15)
+
+
+def test_proposed_supporting_legs_at_the_start_of_the_lift() -> None:
+    ctl = ForceDistributionController(MODEL)
+    ctl.reset(Q0)
+    ctl.step(Q0, 0.0)
+    s_z = ctl.state.s_z
+    assert s_z[0] == 0.0  # paper IV-D: leg 0 cannot carry weight at the start
+    assert np.all(s_z[[1, 3, 5]] > 0)
+
+
+# ---------------------------------------------------------------- previous method
+def test_previous_method_follows_eq10_and_eq11() -> None:
+    ctl = ThreeLegController(MODEL)
+    ctl.reset(Q0)
+    rng = np.random.default_rng(5)
+    q = Q0 + rng.normal(0, 0.003, Q0.shape)
+    p_d0 = K.forward(Q0)
+    ctl.step(q, -0.00118)
+    s = ctl.state
+    p = K.forward(q)
+    p_hat = p_d0[3, 2] - 0.00118
+    assert s.z_ref == pytest.approx(p_hat)
+    track = p_hat - p[3, 2]
+    assert s.p_d[3, 2] == pytest.approx(p_d0[3, 2] + 0.1 * track, abs=1e-14)
+    for leg in (1, 5):
+        expect = p_d0[leg, 2] + 0.1 * (1.2 * track - (p_d0[leg, 2] - p[leg, 2]))
+        assert s.p_d[leg, 2] == pytest.approx(expect, abs=1e-14)
+    np.testing.assert_array_equal(s.s_z, [0, 1, 0, 1, 0, 1])
+
+
+# ------------------------------------------------------------ parameters, registry
+def test_overrides_by_name_and_errors() -> None:
+    ctl = make_controller("proposed", MODEL, parse_overrides(["K1z=0.2", "r=0.03"]))
+    assert isinstance(ctl.params, ProposedParams)
+    assert ctl.params.K1z == 0.2 and ctl.params.r == 0.03 and ctl.params.K1x == 0.1
+    with pytest.raises(ParameterError, match="unknown parameter 'K9'"):
+        make_controller("proposed", MODEL, {"K9": 1})
+    with pytest.raises(ParameterError, match="not a number"):
+        make_controller("previous", MODEL, {"K3": "fast"})
+    with pytest.raises(ParameterError, match="NAME=VALUE"):
+        parse_overrides(["K1z"])
+    with pytest.raises(ParameterError, match="b1"):
+        ProposedParams(b1=0.1, b2=0.2)
+
+
+def test_every_parameter_has_unit_and_source() -> None:
+    for name in NAMES:
+        for p in make_controller(name, MODEL).params.describe():
+            assert p["unit"] and p["source"], p
+
+
+def test_registry_resolves_user_classes(tmp_path: Path) -> None:
+    assert resolve("proposed") is ForceDistributionController
+    assert resolve("asterisk_logs.controllers.previous:ThreeLegController") is ThreeLegController
+    user = tmp_path / "my_ctl.py"
+    user.write_text(textwrap.dedent("""
+        import numpy as np
+        from asterisk_logs.controllers import ForceDistributionController
+
+        class Stiff(ForceDistributionController):
+            name = "stiff"
+
+            def force_margin(self, s_z, e_x):
+                return s_z * 1.0
+    """))
+    cls = resolve(f"{user}:Stiff")
+    ctl = make_controller(f"{user}:Stiff", MODEL, {"K1z": 0.3})
+    assert type(ctl).__name__ == "Stiff" and issubclass(cls, ForceDistributionController)
+    ctl.reset(Q0)
+    ctl.step(Q0, 0.0)
+    np.testing.assert_array_equal(ctl.state.f_m, ctl.state.s_z)
+
+
+@pytest.mark.parametrize(
+    "ref",
+    ["nosuch", "bad::x", "os.path:", "no_such_module_xyz:Cls", "asterisk_logs.geometry:Nope",
+     "asterisk_logs.geometry:RobotModel", "/nonexistent/file.py:Cls", "a-b:Cls"],
+)
+def test_registry_rejects_bad_references(ref: str) -> None:
+    with pytest.raises(RegistryError):
+        make_controller(ref, MODEL)
