@@ -23,9 +23,9 @@ from asterisk_logs.units import GRAVITY_M_S2, UNIT_TO_SI
 __all__ = [
     "GEOMETRY_SCHEMA",
     "LOWER_LEGS",
-    "UPPER_LEGS",
     "N_JOINTS",
     "N_LEGS",
+    "UPPER_LEGS",
     "Ladder",
     "RobotModel",
     "default_model",
@@ -220,7 +220,7 @@ def model_from_toml(doc: Mapping[str, Any], where: str = "geometry") -> RobotMod
     if schema != GEOMETRY_SCHEMA:
         raise GeometryError(
             f"{where}: schema is {schema!r}, this version reads schema {GEOMETRY_SCHEMA}",
-            f"set schema = {GEOMETRY_SCHEMA} at the top and check the layout against the default file",
+            f"set schema = {GEOMETRY_SCHEMA} and compare the layout with the packaged file",
         )
     values: dict[str, Any] = {}
     sources: dict[str, str] = {}

@@ -1,1 +1,1 @@
-"""The paper's analysis: force directions (1)–(4), supporting ranges (Tables I, II), joint torques."""
+"""The paper's analysis: force directions (1)–(4), supporting ranges (Tables I/II), torques."""

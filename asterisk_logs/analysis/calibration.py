@@ -67,7 +67,10 @@ def residuals(model: RobotModel, samples: int = _SAMPLES) -> list[Residual]:
         for j, alpha in enumerate((0.9, 0.1)):
             ours = float(torques.max_nm[name][j]) / KGF_CM_TO_NM
             out.append(Residual(f"torque {name} a={alpha}", paper[j], ours, "kgf*cm", True))
-    for label, table, both in (("Table I", PAPER_TABLE_I, False), ("Table II", PAPER_TABLE_II, True)):
+    for label, table, both in (
+        ("Table I", PAPER_TABLE_I, False),
+        ("Table II", PAPER_TABLE_II, True),
+    ):
         for l_mm, paper_groups in table.items():
             ranges = support_ranges(model.with_ladder(rung_spacing_m=l_mm / 1e3), both, samples)
             for group, bounds in zip(("upper", "lower"), paper_groups, strict=True):
@@ -84,7 +87,9 @@ def residuals(model: RobotModel, samples: int = _SAMPLES) -> list[Residual]:
                         )
                     )
     out.append(Residual("span", PAPER_SPAN_M * 1e3, model.span_m * 1e3, "mm", True))
-    out.append(Residual("max step (reach)", PAPER_MAX_STEP_M * 1e3, max_step_m(model) * 1e3, "mm", False))
+    out.append(
+        Residual("max step (reach)", PAPER_MAX_STEP_M * 1e3, max_step_m(model) * 1e3, "mm", False)
+    )
     return out
 
 

@@ -42,7 +42,9 @@ class LadderForces:
         return side_angle_deg(self.f_x2, self.f_z2)
 
 
-def horizontal_forces(weight_n: float, rung_spacing_m: float, body_distance_m: float) -> tuple[float, float]:
+def horizontal_forces(
+    weight_n: float, rung_spacing_m: float, body_distance_m: float
+) -> tuple[float, float]:
     """(f_x1, f_x2) [N] from the moment balance (3) ``l f_x1 = d M g`` and (1)."""
     if rung_spacing_m <= 0:
         raise AsteriskError(f"rung spacing l is {rung_spacing_m} m", "give l > 0")
@@ -55,7 +57,7 @@ def ladder_forces(
 ) -> LadderForces:
     """Solve (1)–(4) for each α, the share of the weight carried by the upper rung."""
     a = np.atleast_1d(np.asarray(alpha, dtype=np.float64))
-    if np.any((a < 0) | (a > 1)):
+    if not np.all((a >= 0) & (a <= 1)):  # also refuses NaN
         raise AsteriskError(f"alpha {a.tolist()} is outside [0, 1]", "give 0 <= alpha <= 1")
     f_x1, f_x2 = horizontal_forces(weight_n, rung_spacing_m, body_distance_m)
     return LadderForces(

@@ -24,10 +24,10 @@ _UPPER = np.array([leg in UPPER_LEGS for leg in range(6)])
 def lift_targets(model: RobotModel, samples: int = 301) -> FloatArray:
     """Foot targets (samples, 6, 3) [m] in the body frame from the start to the end of a lift."""
     k = kinematics(model)
-    l = model.ladder.rung_spacing_m
+    spacing = model.ladder.rung_spacing_m
     h = model.upper_rung_end_height_m
     t = np.linspace(0.0, 1.0, samples)[:, None]
-    z = np.where(_UPPER, h + l * (1.0 - t), h - l * t)
+    z = np.where(_UPPER, h + spacing * (1.0 - t), h - spacing * t)
     x = np.full_like(z, model.ladder.body_distance_m)
     y = np.broadcast_to(k.j1_y, z.shape)
     return np.stack((x, y, z), axis=-1)

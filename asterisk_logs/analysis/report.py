@@ -27,7 +27,9 @@ PAPER_DX117_KGFCM = 37.0
 
 def _check_spacing(l_mm: float) -> None:
     if not (np.isfinite(l_mm) and l_mm > 0):
-        raise AsteriskError(f"rung spacing --l {l_mm} mm", "give a positive spacing in mm, e.g. --l 300")
+        raise AsteriskError(
+            f"rung spacing --l {l_mm} mm", "give a positive spacing in mm, e.g. --l 300"
+        )
 
 
 def forces_report(
@@ -36,15 +38,24 @@ def forces_report(
     """Equations (1)–(4) for one rung spacing l and body distance d [mm] over α."""
     _check_spacing(l_mm)
     if not (np.isfinite(d_mm) and d_mm > 0):
-        raise AsteriskError(f"body distance --d {d_mm} mm", "give a positive distance in mm, e.g. --d 100")
+        raise AsteriskError(
+            f"body distance --d {d_mm} mm", "give a positive distance in mm, e.g. --d 100"
+        )
     f = ladder_forces(model.weight_n, l_mm * MM_TO_M, d_mm * MM_TO_M, np.asarray(alphas))
     f1, f2 = f.f1_deg, f.f2_deg
     rows = [
         {
-            "alpha": float(a), "f_x1_N": float(x1), "f_z1_N": float(z1), "F1_deg": float(a1),
-            "f_x2_N": float(x2), "f_z2_N": float(z2), "F2_deg": float(a2),
+            "alpha": float(a),
+            "f_x1_N": float(x1),
+            "f_z1_N": float(z1),
+            "F1_deg": float(a1),
+            "f_x2_N": float(x2),
+            "f_z2_N": float(z2),
+            "F2_deg": float(a2),
         }
-        for a, x1, z1, a1, x2, z2, a2 in zip(f.alpha, f.f_x1, f.f_z1, f1, f.f_x2, f.f_z2, f2, strict=True)
+        for a, x1, z1, a1, x2, z2, a2 in zip(
+            f.alpha, f.f_x1, f.f_z1, f1, f.f_x2, f.f_z2, f2, strict=True
+        )
     ]
     out: dict[str, Any] = {
         "l_mm": l_mm,
@@ -59,7 +70,9 @@ def forces_report(
     return out
 
 
-def support_report(model: RobotModel, spacings_mm: Sequence[float] = (250, 300, 340)) -> dict[str, Any]:
+def support_report(
+    model: RobotModel, spacings_mm: Sequence[float] = (250, 300, 340)
+) -> dict[str, Any]:
     """Tables I and II: supporting ranges of the upper and lower feet during the lift."""
     tables: dict[str, Any] = {}
     for key, both, paper in (("table_I", False, PAPER_TABLE_I), ("table_II", True, PAPER_TABLE_II)):
@@ -94,7 +107,9 @@ def torque_report(model: RobotModel, alphas: Sequence[float] = PAPER_ALPHAS) -> 
     peak = max(max(float(v.max()) for v in t.max_nm.values()) / KGF_CM_TO_NM, 0.0)
     return {
         "rows": rows,
-        "paper_kgfcm": {k: {"alpha_0.9": v[0], "alpha_0.1": v[1]} for k, v in PAPER_TORQUE_KGFCM.items()},
+        "paper_kgfcm": {
+            k: {"alpha_0.9": v[0], "alpha_0.1": v[1]} for k, v in PAPER_TORQUE_KGFCM.items()
+        },
         "limit_kgfcm": {"datasheet": round(limit, 2), "paper": PAPER_DX117_KGFCM},
         "peak_kgfcm": peak,
         "within_limit": peak <= limit,

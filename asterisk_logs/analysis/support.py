@@ -60,7 +60,7 @@ def _half_plane(foot_deg: FloatArray, side: float) -> BoolArray:
     """(samples, grid) directions within the half-plane of feet with directions foot_deg."""
     rel = (_GRID[None, :] - foot_deg[:, None]) % 360.0
     inside: BoolArray = rel <= 180.0 if side > 0 else rel >= 180.0
-    return inside | (rel == 0.0)
+    return np.asarray(inside | (rel == 0.0))
 
 
 def _arc(mask: BoolArray, centre_deg: float) -> SupportRange:
@@ -85,7 +85,11 @@ def _arc(mask: BoolArray, centre_deg: float) -> SupportRange:
         if lo > centre_deg:
             lo -= 360.0
         hi = lo + width
-        dist = 0.0 if lo <= centre_deg <= hi else min(abs(lo - centre_deg), abs(hi - centre_deg - 360.0))
+        dist = (
+            0.0
+            if lo <= centre_deg <= hi
+            else min(abs(lo - centre_deg), abs(hi - centre_deg - 360.0))
+        )
         if dist < best_dist:
             best, best_dist = (lo, hi), dist
     assert best is not None
@@ -113,5 +117,5 @@ def support_ranges(
             for leg in members:
                 common &= _half_plane(foot_deg[:, leg], side)
             union |= common
-        out[group] = _arc(union.all(axis=0), _GROUP_CENTRE_DEG[group])
+        out[group] = _arc(np.asarray(union.all(axis=0)), _GROUP_CENTRE_DEG[group])
     return out

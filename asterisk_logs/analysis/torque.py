@@ -40,8 +40,9 @@ def lift_torques(model: RobotModel, alpha: FloatArray, samples: int = 301) -> Li
     """Maximum J2/J3 torques of the upper side legs and the mid lower leg over the lift."""
     post = lift_postures(model, samples)
     jac = kinematics(model).jacobian(post.q)  # (samples, 6, 3, 3)
-    forces = ladder_forces(model.weight_n, model.ladder.rung_spacing_m,
-                           model.ladder.body_distance_m, alpha)
+    forces = ladder_forces(
+        model.weight_n, model.ladder.rung_spacing_m, model.ladder.body_distance_m, alpha
+    )
     zeros = np.zeros_like(forces.alpha)
     f_upper = np.stack((forces.f_x1 / 2, zeros, forces.f_z1 / 2), axis=-1)  # (alpha, 3)
     f_lower = np.stack((forces.f_x2, zeros, forces.f_z2), axis=-1)

@@ -6,7 +6,13 @@ import argparse
 from typing import Any
 
 from asterisk_logs.analysis.report import forces_report, support_report, torque_report
-from asterisk_logs.cli.common import add_geometry_option, model_from_args, print_json, table, verb_parser
+from asterisk_logs.cli.common import (
+    add_geometry_option,
+    model_from_args,
+    print_json,
+    table,
+    verb_parser,
+)
 
 __all__ = ["register"]
 
@@ -14,37 +20,77 @@ __all__ = ["register"]
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``analyze`` verb."""
     p = verb_parser(
-        sub, "analyze", "the paper's analysis (III-D): force directions, supporting ranges, torques",
+        sub,
+        "analyze",
+        "the paper's analysis (III-D): force directions, supporting ranges, torques",
         "asterisk analyze forces --l 300 --d 100 --json",
     )
-    p.add_argument("what", choices=("forces", "support", "torque", "all"),
-                   help="forces: eqs (1)-(4); support: Tables I/II; torque: III-D.2; all: every one")
-    p.add_argument("--l", type=float, nargs="+", metavar="MM", default=None,
-                   help="rung spacing(s) l [mm] (forces: default 300; support: 250 300 340)")
-    p.add_argument("--d", type=float, metavar="MM", default=None,
-                   help="body distance d [mm] (default: the geometry's, 100)")
+    p.add_argument(
+        "what",
+        choices=("forces", "support", "torque", "all"),
+        help="forces: eqs (1)-(4); support: Tables I/II; torque: III-D.2; all: every one",
+    )
+    p.add_argument(
+        "--l",
+        type=float,
+        nargs="+",
+        metavar="MM",
+        default=None,
+        help="rung spacing(s) l [mm] (forces: default 300; support: 250 300 340)",
+    )
+    p.add_argument(
+        "--d",
+        type=float,
+        metavar="MM",
+        default=None,
+        help="body distance d [mm] (default: the geometry's, 100)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     add_geometry_option(p)
     p.set_defaults(func=run)
 
 
 def _print_forces(rep: dict[str, Any]) -> None:
-    print(f"Equations (1)-(4): l = {rep['l_mm']:g} mm, d = {rep['d_mm']:g} mm, M = {rep['mass_kg']} kg")
-    print(table(
-        ["alpha", "f_x1 N", "f_z1 N", "F1 deg", "f_x2 N", "f_z2 N", "F2 deg"],
-        [[r["alpha"], r["f_x1_N"], r["f_z1_N"], r["F1_deg"], r["f_x2_N"], r["f_z2_N"], r["F2_deg"]]
-         for r in rep["rows"]],
-    ))
+    print(
+        f"Equations (1)-(4): l = {rep['l_mm']:g} mm, d = {rep['d_mm']:g} mm, "
+        f"M = {rep['mass_kg']} kg"
+    )
+    print(
+        table(
+            ["alpha", "f_x1 N", "f_z1 N", "F1 deg", "f_x2 N", "f_z2 N", "F2 deg"],
+            [
+                [
+                    r["alpha"],
+                    r["f_x1_N"],
+                    r["f_z1_N"],
+                    r["F1_deg"],
+                    r["f_x2_N"],
+                    r["f_z2_N"],
+                    r["F2_deg"],
+                ]
+                for r in rep["rows"]
+            ],
+        )
+    )
     paper = rep.get("paper", {})
-    print(table(["", "ours from", "ours to", "paper from", "paper to"], [
-        [name, *rep[name], *(paper.get(name) or [None, None])] for name in ("F1_deg", "F2_deg")
-    ]))
+    print(
+        table(
+            ["", "ours from", "ours to", "paper from", "paper to"],
+            [
+                [name, *rep[name], *(paper.get(name) or [None, None])]
+                for name in ("F1_deg", "F2_deg")
+            ],
+        )
+    )
 
 
 def _print_support(rep: dict[str, Any]) -> None:
     for key, title in (("table_I", "Table I"), ("table_II", "Table II")):
         t = rep[key]
-        print(f"{title} (hooking from {t['hooking']}): angle range the three feet always support [deg]")
+        print(
+            f"{title} (hooking from {t['hooking']}): "
+            "angle range the three feet always support [deg]"
+        )
         rows = []
         for r in t["rows"]:
             pu = r["paper_upper_deg"] or [None, None]
@@ -56,17 +102,35 @@ def _print_support(rep: dict[str, Any]) -> None:
 def _print_torque(rep: dict[str, Any]) -> None:
     print("Maximum torque during the lift [kgf*cm] (legs 1, 5 share F1; leg 3 carries F2)")
     names = list(rep["paper_kgfcm"])
-    print(table(["alpha", *names], [[r["alpha"], *(r[f"{n}_kgfcm"] for n in names)] for r in rep["rows"]]))
+    print(
+        table(
+            ["alpha", *names],
+            [[r["alpha"], *(r[f"{n}_kgfcm"] for n in names)] for r in rep["rows"]],
+        )
+    )
     paper = rep["paper_kgfcm"]
     first, last = rep["rows"][0], rep["rows"][-1]
-    print(table(["joint", "ours a=0.9", "paper a=0.9", "ours a=0.1", "paper a=0.1"], [
-        [n, first[f"{n}_kgfcm"], paper[n]["alpha_0.9"], last[f"{n}_kgfcm"], paper[n]["alpha_0.1"]]
-        for n in names
-    ]))
+    print(
+        table(
+            ["joint", "ours a=0.9", "paper a=0.9", "ours a=0.1", "paper a=0.1"],
+            [
+                [
+                    n,
+                    first[f"{n}_kgfcm"],
+                    paper[n]["alpha_0.9"],
+                    last[f"{n}_kgfcm"],
+                    paper[n]["alpha_0.1"],
+                ]
+                for n in names
+            ],
+        )
+    )
     lim = rep["limit_kgfcm"]
     verdict = "within" if rep["within_limit"] else "ABOVE"
-    print(f"peak {rep['peak_kgfcm']:.1f} kgf*cm: {verdict} the DX-117 limit "
-          f"({lim['datasheet']:.1f} kgf*cm datasheet, {lim['paper']:g} in the paper)")
+    print(
+        f"peak {rep['peak_kgfcm']:.1f} kgf*cm: {verdict} the DX-117 limit "
+        f"({lim['datasheet']:.1f} kgf*cm datasheet, {lim['paper']:g} in the paper)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

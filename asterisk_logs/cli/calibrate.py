@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import argparse
 import re
+from collections.abc import Callable
+from importlib import resources
 from pathlib import Path
 
 from asterisk_logs.analysis.calibration import FIT_FIELDS, calibrate, residuals
-from asterisk_logs.cli.common import add_geometry_option, model_from_args, print_json, table, verb_parser
+from asterisk_logs.cli.common import (
+    add_geometry_option,
+    model_from_args,
+    print_json,
+    table,
+    verb_parser,
+)
 from asterisk_logs.errors import GeometryError
 from asterisk_logs.geometry import RobotModel
 
@@ -26,7 +34,8 @@ _TOML_KEYS = {
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``calibrate`` verb."""
     p = verb_parser(
-        sub, "calibrate",
+        sub,
+        "calibrate",
         "compare the geometry with every published number; --fit refits the link lengths",
         "asterisk calibrate --fit --write my-asterisk.toml",
     )
@@ -35,6 +44,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_geometry_option(p)
     p.set_defaults(func=run)
+
+
+def _replacer(value_mm: float) -> Callable[[re.Match[str]], str]:
+    def repl(m: re.Match[str]) -> str:
+        return f'{m.group(1)}{value_mm:.1f}{m.group(3)}mm"'
+
+    return repl
 
 
 def write_fitted(model: RobotModel, source_text: str, out: Path) -> None:
@@ -46,7 +62,7 @@ def write_fitted(model: RobotModel, source_text: str, out: Path) -> None:
             re.MULTILINE | re.DOTALL,
         )
         value = getattr(model, name) * 1e3
-        text, n = pattern.subn(lambda m, v=value: f'{m.group(1)}{v:.1f}{m.group(3)}mm"', text)
+        text, n = pattern.subn(_replacer(value), text)
         if n != 1:
             raise GeometryError(
                 f"cannot find {section}.{key} given in mm in the geometry file",
@@ -63,23 +79,41 @@ def run(args: argparse.Namespace) -> int:
     fitted = calibrate(model) if args.fit else model
     res = residuals(fitted)
     if args.json:
-        print_json({
-            "fitted": {n: getattr(fitted, n) for n in FIT_FIELDS},
-            "residuals": [
-                {"target": r.target, "paper": r.paper, "ours": r.ours, "diff": r.diff,
-                 "unit": r.unit, "fitted": r.fitted}
-                for r in res
-            ],
-        })
+        print_json(
+            {
+                "fitted": {n: getattr(fitted, n) for n in FIT_FIELDS},
+                "residuals": [
+                    {
+                        "target": r.target,
+                        "paper": r.paper,
+                        "ours": r.ours,
+                        "diff": r.diff,
+                        "unit": r.unit,
+                        "fitted": r.fitted,
+                    }
+                    for r in res
+                ],
+            }
+        )
     else:
-        print("geometry:", ", ".join(f"{n} = {getattr(fitted, n) * 1e3:.1f} mm" for n in FIT_FIELDS))
-        print(table(["target", "paper", "ours", "ours-paper", "unit", "fitted"],
-                    [[r.target, r.paper, r.ours, r.diff, r.unit, "yes" if r.fitted else "no"] for r in res]))
+        print(
+            "geometry:", ", ".join(f"{n} = {getattr(fitted, n) * 1e3:.1f} mm" for n in FIT_FIELDS)
+        )
+        print(
+            table(
+                ["target", "paper", "ours", "ours-paper", "unit", "fitted"],
+                [
+                    [r.target, r.paper, r.ours, r.diff, r.unit, "yes" if r.fitted else "no"]
+                    for r in res
+                ],
+            )
+        )
     if args.write:
-        from importlib import resources
-
-        src = (Path(args.geometry).read_text("utf-8") if args.geometry else
-               resources.files("asterisk_logs").joinpath("data/asterisk.toml").read_text("utf-8"))
+        src = (
+            Path(args.geometry).read_text("utf-8")
+            if args.geometry
+            else resources.files("asterisk_logs").joinpath("data/asterisk.toml").read_text("utf-8")
+        )
         write_fitted(fitted, src, Path(args.write))
         print(f"wrote {args.write}")
     return 0

@@ -14,7 +14,10 @@ __all__ = ["add_geometry_option", "model_from_args", "print_json", "table", "ver
 
 
 def verb_parser(
-    sub: argparse._SubParsersAction[argparse.ArgumentParser], name: str, help_text: str, example: str
+    sub: argparse._SubParsersAction[argparse.ArgumentParser],
+    name: str,
+    help_text: str,
+    example: str,
 ) -> argparse.ArgumentParser:
     """A subparser whose --help ends with an example."""
     return sub.add_parser(

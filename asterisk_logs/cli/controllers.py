@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from asterisk_logs.cli.common import add_geometry_option, model_from_args, print_json, table, verb_parser
+from asterisk_logs.cli.common import (
+    add_geometry_option,
+    model_from_args,
+    print_json,
+    table,
+    verb_parser,
+)
 from asterisk_logs.controllers import REGISTRY, make_controller, parse_overrides
 
 __all__ = ["register"]
@@ -13,13 +19,23 @@ __all__ = ["register"]
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``controllers`` verb."""
     p = verb_parser(
-        sub, "controllers", "list controllers and their parameters (units, sources)",
+        sub,
+        "controllers",
+        "list controllers and their parameters (units, sources)",
         "asterisk controllers proposed --set K1z=0.2",
     )
-    p.add_argument("name", nargs="?",
-                   help="proposed, previous, package.module:Class or path/file.py:Class (default: all)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a parameter (SI units), repeatable")
+    p.add_argument(
+        "name",
+        nargs="?",
+        help="proposed, previous, package.module:Class or path/file.py:Class (default: all)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a parameter (SI units), repeatable",
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
     add_geometry_option(p)
     p.set_defaults(func=run)
@@ -39,6 +55,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     for name, params in out.items():
         print(f"{name}:")
-        print(table(["parameter", "value", "unit", "source"],
-                    [[p["name"], f"{p['value']:g}", p["unit"], p["source"]] for p in params]))
+        print(
+            table(
+                ["parameter", "value", "unit", "source"],
+                [[p["name"], f"{p['value']:g}", p["unit"], p["source"]] for p in params],
+            )
+        )
     return 0

@@ -41,7 +41,11 @@ class ControllerParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+            ):
                 raise ParameterError(f"parameter {f.name} is {value!r}", "give a finite number")
 
     def with_overrides(self, overrides: Mapping[str, float | str]) -> Self:
@@ -122,10 +126,25 @@ class ControllerState:
     z_ref: float
 
     ARRAY_FIELDS: ClassVar[tuple[str, ...]] = (
-        "p", "p_d", "e", "E", "s_d", "s_x", "s_z", "f_m", "q_cmd", "reachable", "p_ave",
+        "p",
+        "p_d",
+        "e",
+        "E",
+        "s_d",
+        "s_x",
+        "s_z",
+        "f_m",
+        "q_cmd",
+        "reachable",
+        "p_ave",
     )
     SCALAR_FIELDS: ClassVar[tuple[str, ...]] = (
-        "tick", "f_x1", "f_x2", "e_zsum", "d_move", "z_ref",
+        "tick",
+        "f_x1",
+        "f_x2",
+        "e_zsum",
+        "d_move",
+        "z_ref",
     )
 
     def identical(self, other: ControllerState) -> bool:
@@ -151,7 +170,7 @@ class Controller(Protocol):
         ...
 
     def reset(self, q_measured: FloatArray) -> None:
-        """Start from the measured posture: the commanded foot positions become the measured ones."""
+        """Start from the measured posture: commanded foot positions := measured ones."""
         ...
 
     def step(self, q_measured: FloatArray, d_move: float) -> FloatArray:

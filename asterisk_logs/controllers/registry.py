@@ -40,7 +40,9 @@ def _load_file(path_text: str) -> Any:
     try:
         spec.loader.exec_module(module)
     except Exception as err:
-        raise RegistryError(f"importing {path_text} failed: {err!r}", "fix the error in that file") from err
+        raise RegistryError(
+            f"importing {path_text} failed: {err!r}", "fix the error in that file"
+        ) from err
     return module
 
 
@@ -70,7 +72,7 @@ def resolve(reference: str) -> type[Any]:
     if missing:
         raise RegistryError(
             f"{reference} is not a controller (missing {', '.join(missing)})",
-            "subclass asterisk_logs.controllers.ForceDistributionController or implement Controller",
+            "subclass ForceDistributionController or implement the Controller protocol",
         )
     return cls
 

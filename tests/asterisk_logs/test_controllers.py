@@ -50,8 +50,14 @@ def _measurement(rng: np.random.Generator) -> Measurement:
     s_d = rng.normal(size=(6, 2))
     s_d /= np.linalg.norm(s_d, axis=1, keepdims=True)
     return Measurement(
-        p_x=p[:, 0], p_y=p[:, 1], p_z=p[:, 2], e_x=e[:, 0], e_z=e[:, 2], s_d=s_d,
-        p_dx=p[:, 0] - e[:, 0], p_dz=p[:, 2] - e[:, 2],
+        p_x=p[:, 0],
+        p_y=p[:, 1],
+        p_z=p[:, 2],
+        e_x=e[:, 0],
+        e_z=e[:, 2],
+        s_d=s_d,
+        p_dx=p[:, 0] - e[:, 0],
+        p_dz=p[:, 2] - e[:, 2],
     )
 
 
@@ -96,7 +102,9 @@ def test_restore_continues_exactly(name: str) -> None:
 @pytest.mark.parametrize("name", NAMES)
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), d_move=st.floats(-0.005, 0.005))
-def test_random_states_give_finite_commands_within_ranges(name: str, seed: int, d_move: float) -> None:
+def test_random_states_give_finite_commands_within_ranges(
+    name: str, seed: int, d_move: float
+) -> None:
     rng = np.random.default_rng(seed)
     ctl = make_controller(name, MODEL)
     ctl.reset(rng.uniform(K.q_min, K.q_max, (6, 3)))
@@ -249,7 +257,8 @@ def test_registry_resolves_user_classes(tmp_path: Path) -> None:
     assert resolve("proposed") is ForceDistributionController
     assert resolve("asterisk_logs.controllers.previous:ThreeLegController") is ThreeLegController
     user = tmp_path / "my_ctl.py"
-    user.write_text(textwrap.dedent("""
+    user.write_text(
+        textwrap.dedent("""
         import numpy as np
         from asterisk_logs.controllers import ForceDistributionController
 
@@ -258,7 +267,8 @@ def test_registry_resolves_user_classes(tmp_path: Path) -> None:
 
             def force_margin(self, s_z, e_x):
                 return s_z * 1.0
-    """))
+    """)
+    )
     cls = resolve(f"{user}:Stiff")
     ctl = make_controller(f"{user}:Stiff", MODEL, {"K1z": 0.3})
     assert type(ctl).__name__ == "Stiff" and issubclass(cls, ForceDistributionController)
@@ -269,8 +279,16 @@ def test_registry_resolves_user_classes(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     "ref",
-    ["nosuch", "bad::x", "os.path:", "no_such_module_xyz:Cls", "asterisk_logs.geometry:Nope",
-     "asterisk_logs.geometry:RobotModel", "/nonexistent/file.py:Cls", "a-b:Cls"],
+    [
+        "nosuch",
+        "bad::x",
+        "os.path:",
+        "no_such_module_xyz:Cls",
+        "asterisk_logs.geometry:Nope",
+        "asterisk_logs.geometry:RobotModel",
+        "/nonexistent/file.py:Cls",
+        "a-b:Cls",
+    ],
 )
 def test_registry_rejects_bad_references(ref: str) -> None:
     with pytest.raises(RegistryError):
