@@ -39,6 +39,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -58,15 +59,118 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 _TWO_PI = 2.0 * math.pi
+#: Joint-range tolerance of the IK's in_range flag [rad]: FK/IK round-off at a limit.
+_RANGE_TOL_RAD = 1e-12
 
 
 def _wrap(angle: FloatArray) -> FloatArray:
     """Wrap angles to [-π, π)."""
-    return np.asarray((angle + math.pi) % _TWO_PI - math.pi, dtype=np.float64)
+    return np.asarray(_wrap_any(angle), dtype=np.float64)
+
+
+def _wrap_any(angle: Any) -> Any:
+    """Wrap angles to [-π, π): a float or an array (Python's float % matches np.remainder)."""
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+class _ScalarOps:
+    """The numpy functions the leg formulas use, for one leg's Python floats.
+
+    The formulas below (``_fk_terms``, ``_supporting_terms``, ``_ik_terms``, ``_clamp_terms``)
+    are written once against this small namespace: ``numpy`` evaluates them vectorised over any
+    leading dimensions, ``_ScalarOps`` evaluates them on floats for one control tick, where six
+    legs of Python floats cost less than numpy's per-call overhead. Same operations in the same
+    order; ``math`` and numpy differ at most in the last bit of atan2/acos/hypot.
+    """
+
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+    arctan2 = staticmethod(math.atan2)
+    arccos = staticmethod(math.acos)
+    hypot = staticmethod(math.hypot)
+    sqrt = staticmethod(math.sqrt)
+
+    @staticmethod
+    def where(cond: bool, a: float, b: float) -> float:
+        return a if cond else b
+
+    @staticmethod
+    def maximum(a: float, b: float) -> float:
+        return a if (a >= b or math.isnan(a)) else b  # NaN propagates, like np.maximum
+
+    @staticmethod
+    def minimum(a: float, b: float) -> float:
+        return a if (a <= b or math.isnan(a)) else b
+
+    @staticmethod
+    def logical_and(a: bool, b: bool) -> bool:
+        return a and b
+
+    @staticmethod
+    def logical_not(a: bool) -> bool:
+        return not a
+
+
+#: Errors the float formulas raise where numpy returns inf/NaN with a warning (sin(inf), ...):
+#: the controllers then evaluate the same formulas with numpy.
+SCALAR_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+
+
+def _fk_terms(  # noqa: PLR0917 (one formula, both backends)
+    xp: Any, psi: Any, q2: Any, q23: Any, l1: float, l2: float, l3: float
+) -> tuple[Any, ...]:
+    """FK terms: sin/cos of ψ, q2, q2+q3 and the in-plane coordinates a (along u(ψ)), b (x)."""
+    sp, cp = xp.sin(psi), xp.cos(psi)
+    s2, c2 = xp.sin(q2), xp.cos(q2)
+    s23, c23 = xp.sin(q23), xp.cos(q23)
+    a = l1 + l2 * c2 + l3 * c23
+    b = l2 * s2 + l3 * s23
+    return sp, cp, s2, c2, s23, c23, a, b
+
+
+def _supporting_terms(xp: Any, cp: Any, s23: Any, c23: Any, side: Any) -> tuple[Any, Any]:
+    """(s_dx, s_dz): the side-view foot direction turned by 90° towards the hook's closed side."""
+    fx = -s23
+    fz = -c23 * cp
+    norm = xp.hypot(fx, fz)
+    # A tibia along y (perpendicular to the side view) has no supporting direction there.
+    scale = side / xp.where(norm > 1e-12, norm, 1.0)
+    return fz * scale, -fx * scale
+
+
+def _ik_terms(  # noqa: PLR0917 (one formula, both backends)
+    xp: Any, k: Kinematics, px: Any, py: Any, pz: Any, j1_y: Any, j1_z: Any, phi: Any, ref: Any
+) -> tuple[Any, ...]:
+    """Unclamped (q1, q2, q3), in_reach and excess of one target per leg (module docstring)."""
+    dy = py - j1_y
+    dz = pz - j1_z
+    rho = xp.hypot(dy, dz)
+    psi = xp.arctan2(dy, dz)
+    q1a = _wrap_any(psi - phi)
+    q1b = _wrap_any(q1a + math.pi)
+    use_b = abs(_wrap_any(q1b - ref)) < abs(_wrap_any(q1a - ref))
+    on_axis = rho < 1e-9
+    q1 = xp.where(on_axis, ref, xp.where(use_b, q1b, q1a))
+    a = xp.where(xp.logical_and(use_b, xp.logical_not(on_axis)), -rho, rho) - k.l1
+    b = px
+    d2 = a * a + b * b
+    c3 = (d2 - k.l2 * k.l2 - k.l3 * k.l3) / (2.0 * k.l2 * k.l3)
+    in_reach = abs(c3) <= 1.0
+    dist = xp.sqrt(d2)
+    excess = xp.maximum(dist - k.reach_max, 0.0) + xp.maximum(k.reach_min - dist, 0.0)
+    c3 = xp.minimum(xp.maximum(c3, -1.0), 1.0)
+    q3 = k.elbow * xp.arccos(c3)
+    q2 = _wrap_any(xp.arctan2(b, a) - xp.arctan2(k.l3 * xp.sin(q3), k.l2 + k.l3 * c3))
+    return q1, q2, q3, in_reach, excess
+
+
+def _clamp_terms(xp: Any, q: Any, lo: Any, hi: Any) -> Any:
+    """A joint angle clamped into [lo, hi] (np.clip for lo <= hi)."""
+    return xp.minimum(xp.maximum(q, lo), hi)
 
 
 def side_angle_deg(x: FloatArray | float, z: FloatArray | float) -> FloatArray:
-    """Angle of a side-view vector (x, z) from +z, clockwise positive, in degrees (paper III-D.1)."""
+    """Angle of a side-view vector (x, z) from +z, clockwise positive, in degrees (III-D.1)."""
     return np.degrees(np.arctan2(x, z))
 
 
@@ -95,7 +199,8 @@ class IKSolution:
         bad = np.argwhere(~self.reachable)
         if bad.size:
             leg = int(bad[0][-1])
-            why = "out of reach" if not bool(self.in_reach[tuple(bad[0])]) else "outside the joint ranges"
+            reach = bool(self.in_reach[tuple(bad[0])])
+            why = "outside the joint ranges" if reach else "out of reach"
             raise UnreachableError(
                 f"foot target of leg {leg} is {why} ({len(bad)} target(s) in all)",
                 "move the target closer to the leg or widen joints.minimum/maximum",
@@ -125,55 +230,104 @@ class Kinematics:
         # Reachable annulus of the two-link J2-J3 chain.
         self.reach_max = self.l2 + self.l3
         self.reach_min = abs(self.l2 - self.l3)
+        # Per-leg constants as Python floats for the one-tick float path (``_forward_legs``...).
+        self._legs = tuple(
+            zip(
+                phi.tolist(),
+                self.j1_y.tolist(),
+                self.j1_z.tolist(),
+                self.hook_sides.tolist(),
+                strict=True,
+            )
+        )
+        self._q_lo = tuple(self.q_min.tolist())
+        self._q_hi = tuple(self.q_max.tolist())
 
     # ----------------------------------------------------------------- forward
     def _planar(self, q: FloatArray) -> tuple[FloatArray, ...]:
         """Shared terms of FK: sin/cos of ψ, q2, q2+q3 and the in-plane coordinates a, b."""
-        psi = self.phi + q[..., 0]
         q2 = q[..., 1]
-        q23 = q2 + q[..., 2]
-        sp, cp = np.sin(psi), np.cos(psi)
-        s2, c2 = np.sin(q2), np.cos(q2)
-        s23, c23 = np.sin(q23), np.cos(q23)
-        a = self.l1 + self.l2 * c2 + self.l3 * c23
-        b = self.l2 * s2 + self.l3 * s23
-        return sp, cp, s2, c2, s23, c23, a, b
+        return _fk_terms(np, self.phi + q[..., 0], q2, q2 + q[..., 2], self.l1, self.l2, self.l3)
+
+    def _foot(self, sp: FloatArray, cp: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
+        """Foot positions (..., 6, 3) from the shared FK terms."""
+        p = np.empty((*a.shape, 3))
+        p[..., 0] = b
+        p[..., 1] = self.j1_y + a * sp
+        p[..., 2] = self.j1_z + a * cp
+        return p
+
+    def _forward_legs(
+        self, q_rows: list[list[float]]
+    ) -> tuple[list[list[float]], list[list[float]]]:
+        """One tick in floats: foot positions and supporting directions, 6 rows each.
+
+        ``q_rows`` is ``q.tolist()`` of a (6, 3) array. Same formulas as :meth:`forward` and
+        :meth:`supporting_direction`; may raise one of ``SCALAR_MATH_ERRORS`` for inf input.
+        """
+        l1, l2, l3 = self.l1, self.l2, self.l3
+        feet: list[list[float]] = []
+        support: list[list[float]] = []
+        for (phi, j1_y, j1_z, side), (q1, q2, q3) in zip(self._legs, q_rows, strict=True):
+            sp, cp, _, _, s23, c23, a, b = _fk_terms(_ScalarOps, phi + q1, q2, q2 + q3, l1, l2, l3)
+            feet.append([b, j1_y + a * sp, j1_z + a * cp])
+            support.append(list(_supporting_terms(_ScalarOps, cp, s23, c23, side)))
+        return feet, support
+
+    def _feet_legs(self, q_rows: list[list[float]]) -> list[list[float]]:
+        """One tick in floats: foot positions (6 rows) of :meth:`forward`, without s_d."""
+        l1, l2, l3 = self.l1, self.l2, self.l3
+        feet: list[list[float]] = []
+        for (phi, j1_y, j1_z, _), (q1, q2, q3) in zip(self._legs, q_rows, strict=True):
+            sp, cp, _, _, _, _, a, b = _fk_terms(_ScalarOps, phi + q1, q2, q2 + q3, l1, l2, l3)
+            feet.append([b, j1_y + a * sp, j1_z + a * cp])
+        return feet
 
     def forward(self, q: FloatArray) -> FloatArray:
         """Foot (hook centre) positions (..., 6, 3) [m] in the body frame for joint angles q."""
         sp, cp, _, _, _, _, a, b = self._planar(np.asarray(q, dtype=np.float64))
-        return np.stack((b, self.j1_y + a * sp, self.j1_z + a * cp), axis=-1)
+        return self._foot(sp, cp, a, b)
 
     def joint_positions(self, q: FloatArray) -> FloatArray:
         """Positions of J1, J2, J3 and the foot, shape (..., 6, 4, 3) [m], for drawing the legs."""
         q = np.asarray(q, dtype=np.float64)
         sp, cp, s2, c2, _, _, a, b = self._planar(q)
-        zeros = np.zeros_like(a)
-        radial = (zeros, self.l1 + zeros, self.l1 + self.l2 * c2, a)
-        normal = (zeros, zeros, self.l2 * s2, b)
-        points = [
-            np.stack((n, self.j1_y + r * sp, self.j1_z + r * cp), axis=-1)
-            for r, n in zip(radial, normal, strict=True)
-        ]
-        return np.stack(points, axis=-2)
+        out = np.empty((*a.shape, 4, 3))
+        radial: tuple[float | FloatArray, ...] = (0.0, self.l1, self.l1 + self.l2 * c2, a)
+        normal: tuple[float | FloatArray, ...] = (0.0, 0.0, self.l2 * s2, b)
+        for i, (r, n) in enumerate(zip(radial, normal, strict=True)):
+            out[..., i, 0] = n
+            out[..., i, 1] = self.j1_y + r * sp
+            out[..., i, 2] = self.j1_z + r * cp
+        return out
 
     def jacobian(self, q: FloatArray) -> FloatArray:
         """Foot Jacobian ∂p/∂q, shape (..., 6, 3, 3): rows x y z [m], columns J1 J2 J3 [rad]."""
-        sp, cp, s2, c2, s23, c23, a, b = self._planar(np.asarray(q, dtype=np.float64))
-        zeros = np.zeros_like(a)
+        sp, cp, _, _, s23, c23, a, b = self._planar(np.asarray(q, dtype=np.float64))
         # ∂u/∂ψ = (0, cos ψ, -sin ψ); ∂(a, b)/∂q2 = (-b, a - coxa); ∂(a, b)/∂q3 = l3·(-s23, c23).
         a3 = -self.l3 * s23
         b3 = self.l3 * c23
-        col1 = (zeros, a * cp, -a * sp)
-        col2 = (a - self.l1, -b * sp, -b * cp)
-        col3 = (b3, a3 * sp, a3 * cp)
-        rows = [np.stack((c1, c2_, c3), axis=-1) for c1, c2_, c3 in zip(col1, col2, col3, strict=True)]
-        return np.stack(rows, axis=-2)
+        out = np.empty((*a.shape, 3, 3))
+        out[..., 0, 0] = 0.0
+        out[..., 1, 0] = a * cp
+        out[..., 2, 0] = -a * sp
+        out[..., 0, 1] = a - self.l1
+        out[..., 1, 1] = -b * sp
+        out[..., 2, 1] = -b * cp
+        out[..., 0, 2] = b3
+        out[..., 1, 2] = a3 * sp
+        out[..., 2, 2] = a3 * cp
+        return out
 
     def foot_direction(self, q: FloatArray) -> FloatArray:
         """Unit vectors (..., 6, 3) along the tibia, from the hook towards J3 (paper IV-B)."""
         sp, cp, _, _, s23, c23, _, _ = self._planar(np.asarray(q, dtype=np.float64))
-        return np.stack((-s23, -c23 * sp, -c23 * cp), axis=-1)
+        out = np.empty((*s23.shape, 3))
+        np.negative(s23, out=out[..., 0])
+        np.multiply(c23, sp, out=out[..., 1])
+        np.multiply(c23, cp, out=out[..., 2])
+        np.negative(out[..., 1:], out=out[..., 1:])
+        return out
 
     def supporting_direction(self, q: FloatArray) -> FloatArray:
         """Supporting directions (..., 6, 2) as (s_dx, s_dz) unit vectors in the side view.
@@ -185,13 +339,11 @@ class Kinematics:
         return self._supporting(cp, s23, c23)
 
     def _supporting(self, cp: FloatArray, s23: FloatArray, c23: FloatArray) -> FloatArray:
-        fx = -s23
-        fz = -c23 * cp
-        norm = np.hypot(fx, fz)
-        # A tibia along y (perpendicular to the side view) has no supporting direction there.
-        safe = np.where(norm > 1e-12, norm, 1.0)
-        side = self.hook_sides / safe
-        return np.stack((fz * side, -fx * side), axis=-1)
+        s_dx, s_dz = _supporting_terms(np, cp, s23, c23, self.hook_sides)
+        out = np.empty((*np.shape(s_dx), 2))
+        out[..., 0] = s_dx
+        out[..., 1] = s_dz
+        return out
 
     # ----------------------------------------------------------------- inverse
     def inverse(self, p: FloatArray, q1_ref: FloatArray | None = None) -> IKSolution:
@@ -204,35 +356,47 @@ class Kinematics:
         ref = self.q1_ref if q1_ref is None else np.asarray(q1_ref, dtype=np.float64)
         return self._inverse(p[..., 0], p[..., 1], p[..., 2], ref)
 
-    def _inverse(self, px: FloatArray, py: FloatArray, pz: FloatArray, ref: FloatArray) -> IKSolution:
-        dy = py - self.j1_y
-        dz = pz - self.j1_z
-        rho = np.hypot(dy, dz)
-        psi = np.arctan2(dy, dz)
-        q1a = _wrap(psi - self.phi)
-        q1b = _wrap(q1a + math.pi)
-        use_b = np.abs(_wrap(q1b - ref)) < np.abs(_wrap(q1a - ref))
-        on_axis = rho < 1e-9
-        q1 = np.where(on_axis, ref, np.where(use_b, q1b, q1a))
-        a = np.where(use_b & ~on_axis, -rho, rho) - self.l1
-        b = px
-        d2 = a * a + b * b
-        c3 = (d2 - self.l2 * self.l2 - self.l3 * self.l3) / (2.0 * self.l2 * self.l3)
-        in_reach = np.abs(c3) <= 1.0
-        dist = np.sqrt(d2)
-        excess = np.maximum(dist - self.reach_max, 0.0) + np.maximum(self.reach_min - dist, 0.0)
-        c3 = np.clip(c3, -1.0, 1.0)
-        q3 = self.elbow * np.arccos(c3)
-        q2 = _wrap(np.arctan2(b, a) - np.arctan2(self.l3 * np.sin(q3), self.l2 + self.l3 * c3))
+    def _inverse(
+        self, px: FloatArray, py: FloatArray, pz: FloatArray, ref: FloatArray
+    ) -> IKSolution:
+        q1, q2, q3, in_reach, excess = _ik_terms(
+            np, self, px, py, pz, self.j1_y, self.j1_z, self.phi, ref
+        )
         q = np.stack((q1, q2, q3), axis=-1)
-        clamped = np.clip(q, self.q_min, self.q_max)
-        in_range = np.all(clamped == q, axis=-1)
+        clamped = np.empty(q.shape)
+        for j in range(N_JOINTS):
+            clamped[..., j] = _clamp_terms(np, q[..., j], self._q_lo[j], self._q_hi[j])
+        # Closed ranges, with round-off of a posture exactly on a limit counted as inside.
+        in_range = np.all(np.abs(clamped - q) <= _RANGE_TOL_RAD, axis=-1)
         return IKSolution(
             q=clamped,
             in_reach=np.asarray(in_reach),
             in_range=np.asarray(in_range),
             excess_m=np.asarray(excess, dtype=np.float64),
         )
+
+    def _inverse_legs(
+        self, px: list[float], py: list[float], pz: list[float], ref: list[float]
+    ) -> tuple[list[list[float]], list[bool]]:
+        """One tick in floats: clamped joint angles (6 rows) and whether each leg is reachable.
+
+        Same formulas as :meth:`inverse`; may raise one of ``SCALAR_MATH_ERRORS`` for inf input.
+        """
+        lo1, lo2, lo3 = self._q_lo
+        hi1, hi2, hi3 = self._q_hi
+        rows: list[list[float]] = []
+        reachable: list[bool] = []
+        for (phi, j1_y, j1_z, _), x, y, z, r in zip(self._legs, px, py, pz, ref, strict=True):
+            q1, q2, q3, in_reach, _ = _ik_terms(_ScalarOps, self, x, y, z, j1_y, j1_z, phi, r)
+            c1 = _clamp_terms(_ScalarOps, q1, lo1, hi1)
+            c2 = _clamp_terms(_ScalarOps, q2, lo2, hi2)
+            c3 = _clamp_terms(_ScalarOps, q3, lo3, hi3)
+            rows.append([c1, c2, c3])
+            tol = _RANGE_TOL_RAD
+            reachable.append(
+                in_reach and abs(c1 - q1) <= tol and abs(c2 - q2) <= tol and abs(c3 - q3) <= tol
+            )
+        return rows, reachable
 
     def clamp(self, q: FloatArray) -> FloatArray:
         """Clamp joint angles (..., 6, 3) into the joint ranges."""

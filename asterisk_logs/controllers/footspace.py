@@ -1,4 +1,4 @@
-"""Shared machinery of the foot-position controllers: measure, update the commands, solve IK, record.
+"""Shared machinery of the foot-position controllers: measure, update commands, solve IK, record.
 
 Subclasses implement :meth:`FootSpaceController.update`, which turns one tick's measurement into
 new commanded foot positions; this class does the kinematics around it (paper IV-C steps 2, 3, 5
@@ -15,13 +15,13 @@ import numpy as np
 
 from asterisk_logs.analysis.forces import horizontal_forces
 from asterisk_logs.controllers.base import ControllerParams, ControllerState
-from asterisk_logs.geometry import UPPER_LEGS, RobotModel
-from asterisk_logs.kinematics import FloatArray, kinematics
+from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
+from asterisk_logs.kinematics import SCALAR_MATH_ERRORS, BoolArray, FloatArray, kinematics
 
 __all__ = ["FootSpaceController", "Measurement", "Update"]
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, slots=True)
 class Measurement:
     """One tick's measured quantities (body frame, per leg (6,) component arrays) [m]."""
 
@@ -35,7 +35,7 @@ class Measurement:
     p_dz: FloatArray
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, slots=True)
 class Update:
     """New commanded foot positions and the internals that produced them."""
 
@@ -57,7 +57,13 @@ class FootSpaceController:
         self.model = model
         self._params = params
         self._k = kinematics(model)
-        self.upper = np.array([leg in UPPER_LEGS for leg in range(6)])
+        self.upper = np.array([leg in UPPER_LEGS for leg in range(N_LEGS)])
+        # Rung groups for group_average: the legs of each (upper, lower) and each leg's group.
+        self._group_legs = (
+            tuple(int(i) for i in np.flatnonzero(self.upper)),
+            tuple(int(i) for i in np.flatnonzero(~self.upper)),
+        )
+        self._leg_group = np.where(self.upper, 0, 1)
         self.f_x1, self.f_x2 = horizontal_forces(
             model.weight_n, model.ladder.rung_spacing_m, model.ladder.body_distance_m
         )
@@ -114,43 +120,57 @@ class FootSpaceController:
         assert self._p_d is not None
         k = self._k
         # IV-C steps 2, 3, 5: foot positions, errors and supporting directions from the angles.
-        sp, cp, _, _, s23, c23, a, b = k._planar(q)
-        p_x = b
-        p_y = k.j1_y + a * sp
-        p_z = k.j1_z + a * cp
+        # The leg formulas run on Python floats for one tick (kinematics._ScalarOps); numpy
+        # evaluates the same formulas if the floats fail (inf input).
+        q_rows = q.tolist()
+        try:
+            feet, support = k._forward_legs(q_rows)
+            p = np.array(feet)
+            s_d = np.array(support)
+        except SCALAR_MATH_ERRORS:
+            sp, cp, _, _, s23, c23, a, b = k._planar(q)
+            p = k._foot(sp, cp, a, b)
+            s_d = k._supporting(cp, s23, c23)
         p_d = self._p_d
+        e = p - p_d
+        e_x = e[:, 0]
+        e_z = e[:, 2]
         m = Measurement(
-            p_x=p_x,
-            p_y=p_y,
-            p_z=p_z,
-            e_x=p_x - p_d[:, 0],
-            e_z=p_z - p_d[:, 2],
-            s_d=k._supporting(cp, s23, c23),
+            p_x=p[:, 0],
+            p_y=p[:, 1],
+            p_z=p[:, 2],
+            e_x=e_x,
+            e_z=e_z,
+            s_d=s_d,
             p_dx=p_d[:, 0],
             p_dz=p_d[:, 2],
         )
         z_ref = self._z_ref + d_move
         u = self.update(m, d_move, z_ref)
         # Step 9: joint commands by inverse kinematics; the J1 branch follows the measured q1.
-        target = np.stack((u.p_dx, p_d[:, 1], u.p_dz), axis=-1)
-        sol = k._inverse(u.p_dx, p_d[:, 1], u.p_dz, q[:, 0])
-        reachable = sol.in_reach & sol.in_range
+        target = np.empty((N_LEGS, 3))
+        target[:, 0] = u.p_dx
+        target[:, 1] = p_d[:, 1]
+        target[:, 2] = u.p_dz
+        q_cmd, reachable, cmd_rows = self._solve(target, q, q_rows)
         if not reachable.all():
             # Anti-windup: command what the leg can reach, not a target that runs away.
-            target = np.where(reachable[:, None], target, k.forward(sol.q))
-        p = np.stack((p_x, p_y, p_z), axis=-1)
-        e = p - p_d
+            try:
+                reached = np.array(k._feet_legs(cmd_rows)) if cmd_rows else k.forward(q_cmd)
+            except SCALAR_MATH_ERRORS:
+                reached = k.forward(q_cmd)
+            target = np.where(reachable[:, None], target, reached)
         self._state = ControllerState(
             tick=self._tick,
             p=p,
             p_d=target,
             e=e,
-            E=np.hypot(m.e_x, m.e_z),
-            s_d=m.s_d,
+            E=np.hypot(e_x, e_z),
+            s_d=s_d,
             s_x=u.s_x,
             s_z=u.s_z,
             f_m=u.f_m,
-            q_cmd=sol.q,
+            q_cmd=q_cmd,
             reachable=reachable,
             f_x1=self.f_x1,
             f_x2=self.f_x2,
@@ -162,19 +182,38 @@ class FootSpaceController:
         self._p_d = target
         self._z_ref = z_ref
         self._tick += 1
-        return sol.q
+        return q_cmd
+
+    def _solve(
+        self, target: FloatArray, q: FloatArray, q_rows: list[list[float]]
+    ) -> tuple[FloatArray, BoolArray, list[list[float]]]:
+        """IK of the targets (6, 3), J1 branch from the measured q1.
+
+        Returns (q_cmd, reachable, q_cmd as rows of floats, empty if numpy had to solve).
+        """
+        k = self._k
+        try:
+            x, y, z = target.T.tolist()
+            rows, ok = k._inverse_legs(x, y, z, [row[0] for row in q_rows])
+            return np.array(rows), np.array(ok), rows
+        except SCALAR_MATH_ERRORS:
+            sol = k._inverse(target[:, 0], target[:, 1], target[:, 2], q[:, 0])
+            return sol.q, sol.in_reach & sol.in_range, []
 
     # ------------------------------------------------------ shared pieces
-    def group_average(self, values: FloatArray, weights: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def group_average(
+        self, values: FloatArray, weights: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
         """Mean of ``values`` over the legs with weight > 0, per rung group.
 
         Returns ((2,) upper/lower means, (6,) each leg's group mean). A group with no such leg
         falls back to the mean over all its legs (they hold the same rung).
         """
-        sel = weights > 0
-        out = np.empty(2)
-        for g, mask in enumerate((self.upper, ~self.upper)):
-            chosen = mask & sel
-            use = chosen if chosen.any() else mask
-            out[g] = values[use].mean()
-        return out, np.where(self.upper, out[0], out[1])
+        v = values.tolist()
+        w = weights.tolist()
+        means = []
+        for legs in self._group_legs:
+            chosen = [v[i] for i in legs if w[i] > 0] or [v[i] for i in legs]
+            means.append(sum(chosen) / len(chosen))  # = np.mean for up to 3 legs, bit for bit
+        out = np.array(means)
+        return out, out[self._leg_group]

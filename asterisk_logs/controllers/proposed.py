@@ -14,6 +14,7 @@ import numpy as np
 
 from asterisk_logs.controllers.base import ControllerParams, param
 from asterisk_logs.controllers.footspace import FootSpaceController, Measurement, Update
+from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 
@@ -34,12 +35,14 @@ class ProposedParams(ControllerParams):
     K3z: float = param(0.1, "1", _PAPER)
     r: float = param(0.020, "m", _PAPER + " (r = 20 mm, maximum permissible foot error)")
     b1: float = param(
-        0.5, "1",
+        0.5,
+        "1",
         "chosen: s_z = 1 once the supporting direction is 30 deg or more above horizontal, so a "
         "vertical load keeps >= 30 deg from the edge of the 180 deg range (Fig. 5/6)",
     )
     b2: float = param(
-        0.0, "1",
+        0.0,
+        "1",
         "chosen: s_z = 0 once the supporting direction points down, where the hook cannot push "
         "up at all; with the calibrated geometry this reproduces IV-D (legs 1-5 at the start, "
         "2 and 4 dropping out and 0 joining mid-lift)",
@@ -47,12 +50,47 @@ class ProposedParams(ControllerParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        from asterisk_logs.errors import ParameterError
-
         if not self.b1 > self.b2:
             raise ParameterError(f"b1 = {self.b1} is not above b2 = {self.b2}", "make b1 > b2")
         if not self.r > 0:
             raise ParameterError(f"r = {self.r} m", "give r > 0 (paper: 0.020 m)")
+
+
+class _Constants:
+    """0-d float64 copies of the parameters: numpy combines them with (6,) arrays faster than
+    Python floats, with the same values."""
+
+    __slots__ = (
+        "K1x",
+        "K1z",
+        "K2x",
+        "K2z",
+        "K3x",
+        "K3z",
+        "b2",
+        "b_span",
+        "body_distance",
+        "one",
+        "r_sq",
+        "source",
+        "zero",
+    )
+
+    def __init__(self, p: ProposedParams, body_distance_m: float) -> None:
+        self.source = p
+        self.K1x, self.K1z = _c(p.K1x), _c(p.K1z)
+        self.K2x, self.K2z = _c(p.K2x), _c(p.K2z)
+        self.K3x, self.K3z = _c(p.K3x), _c(p.K3z)
+        self.b2 = _c(p.b2)
+        self.b_span = _c(p.b1 - p.b2)
+        self.r_sq = _c(p.r * p.r)
+        self.zero = _c(0.0)
+        self.one = _c(1.0)
+        self.body_distance = _c(body_distance_m)
+
+
+def _c(value: float) -> FloatArray:
+    return np.array(value, dtype=np.float64)
 
 
 class ForceDistributionController(FootSpaceController):
@@ -64,22 +102,41 @@ class ForceDistributionController(FootSpaceController):
     def __init__(self, model: RobotModel, params: ProposedParams | None = None) -> None:
         super().__init__(model, params or ProposedParams())
         self.p: ProposedParams = self._params  # type: ignore[assignment]
+        self._consts = _Constants(self.p, self.body_distance_m)
+
+    def _constants(self) -> _Constants:
+        """The 0-d parameter copies, rebuilt if ``p`` or the body distance was replaced."""
+        c = self._consts
+        if c.source is not self.p or float(c.body_distance) != self.body_distance_m:
+            c = self._consts = _Constants(self.p, self.body_distance_m)
+        return c
 
     def support_flags(self, s_d: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """IV-B step 4: s_x = 1 where s_dx has the sign of the leg's rung force; s_z ramps (Fig. 6)."""
-        s_x = (np.sign(s_d[:, 0]) == np.sign(self.f_x_leg)).astype(np.float64)
-        p = self.p
-        s_z = np.clip((s_d[:, 1] - p.b2) / (p.b1 - p.b2), 0.0, 1.0)
+        """IV-B step 4: s_x = 1 where s_dx has the sign of the leg's rung force; s_z ramps (Fig. 6).
+
+        Elementwise: ``s_d`` may have leading dimensions (..., 6, 2).
+        """
+        c = self._constants()
+        s_x = (np.sign(s_d[..., 0]) == np.sign(self.f_x_leg)).astype(np.float64)
+        s_z = s_d[..., 1] - c.b2
+        s_z /= c.b_span
+        np.maximum(s_z, c.zero, out=s_z)  # clip to [0, 1]
+        np.minimum(s_z, c.one, out=s_z)
         return s_x, s_z
 
     def force_margin(self, s_z: FloatArray, e_x: FloatArray) -> FloatArray:
-        """Eq. (5): f_m = s_z √(r² − e_x²), 0 once |e_x| reaches r."""
-        r = self.p.r
-        return s_z * np.sqrt(np.maximum(r * r - e_x * e_x, 0.0))
+        """Eq. (5): f_m = s_z √(r² − e_x²), 0 once |e_x| reaches r (elementwise, any shape)."""
+        c = self._constants()
+        f_m = np.multiply(e_x, e_x)
+        np.subtract(c.r_sq, f_m, out=f_m)
+        np.maximum(f_m, c.zero, out=f_m)
+        np.sqrt(f_m, out=f_m)
+        f_m *= s_z
+        return f_m
 
     def load_sum(self, e_z: FloatArray, s_z: FloatArray) -> float:
         """Step 5: e_zsum, the vertical load signal of the whole robot (all legs' e_z)."""
-        return float(e_z.sum())
+        return float(np.add.reduce(e_z))
 
     def average_positions(
         self, m: Measurement, s_x: FloatArray, s_z: FloatArray
@@ -91,30 +148,56 @@ class ForceDistributionController(FootSpaceController):
         """
         ave_x, leg_x = self.group_average(m.p_x, s_x)
         ave_z, leg_z = self.group_average(m.p_z, s_z)
-        return np.stack((ave_x, ave_z), axis=-1), leg_x, leg_z
+        p_ave = np.empty((2, 2))
+        p_ave[:, 0] = ave_x
+        p_ave[:, 1] = ave_z
+        return p_ave, leg_x, leg_z
 
-    def z_command(
-        self, m: Measurement, s_z: FloatArray, f_m: FloatArray, e_zsum: float,
-        p_ave_z: FloatArray, d_move: float,
+    def z_command(  # noqa: PLR0917 (public signature)
+        self,
+        m: Measurement,
+        s_z: FloatArray,
+        f_m: FloatArray,
+        e_zsum: float,
+        p_ave_z: FloatArray,
+        d_move: float,
     ) -> FloatArray:
         """Eq. (6) for legs with s_z > 0, eq. (7) for the others."""
-        p = self.p
-        support = s_z > 0
-        total = f_m[support].sum()
-        if total > 0:
-            share = f_m / total
-        else:  # every supporting leg at its error limit: share the load equally
-            share = support / max(int(support.sum()), 1)
-        eq6 = m.p_dz + d_move + p.K1z * (share * e_zsum - m.e_z)
-        eq7 = m.p_dz + d_move + p.K2z * (0.0 - m.e_z) + p.K3z * (p_ave_z - m.p_z)
+        c = self._constants()
+        support = s_z > c.zero
+        total = float(np.add.reduce(f_m[support]))
+        # Every supporting leg at its error limit: share the load equally.
+        share = f_m / total if total > 0 else support / max(int(np.count_nonzero(support)), 1)
+        base = m.p_dz + d_move
+        # eq6 = p_dz + d_move + K1z (share e_zsum - e_z)
+        eq6 = share * e_zsum
+        eq6 -= m.e_z
+        eq6 *= c.K1z
+        eq6 += base
+        # eq7 = p_dz + d_move + K2z (0 - e_z) + K3z (p_ave_z - p_z)
+        eq7 = np.subtract(c.zero, m.e_z)
+        eq7 *= c.K2z
+        eq7 += base
+        ave = p_ave_z - m.p_z
+        ave *= c.K3z
+        eq7 += ave
         return np.where(support, eq6, eq7)
 
     def x_command(self, m: Measurement, s_x: FloatArray, p_ave_x: FloatArray) -> FloatArray:
         """Eq. (8) for legs with s_x = 1, eq. (9) for the others."""
-        p = self.p
-        eq8 = m.p_dx + p.K1x * (self.body_distance_m - m.p_x)
-        eq9 = m.p_dx + p.K2x * (0.0 - m.e_x) + p.K3x * (p_ave_x - m.p_x)
-        return np.where(s_x > 0, eq8, eq9)
+        c = self._constants()
+        # eq8 = p_dx + K1x (d - p_x)
+        eq8 = np.subtract(c.body_distance, m.p_x)
+        eq8 *= c.K1x
+        eq8 += m.p_dx
+        # eq9 = p_dx + K2x (0 - e_x) + K3x (p_ave_x - p_x)
+        eq9 = np.subtract(c.zero, m.e_x)
+        eq9 *= c.K2x
+        eq9 += m.p_dx
+        ave = p_ave_x - m.p_x
+        ave *= c.K3x
+        eq9 += ave
+        return np.where(s_x > c.zero, eq8, eq9)
 
     def update(self, m: Measurement, d_move: float, z_ref: float) -> Update:
         """IV-C steps 4–8."""

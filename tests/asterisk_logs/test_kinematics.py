@@ -16,7 +16,7 @@ from asterisk_logs.geometry import N_LEGS, RobotModel
 from asterisk_logs.kinematics import Kinematics, kinematics, side_angle_deg
 
 SETTINGS = settings(max_examples=60, deadline=None)
-#: Keep random postures this far inside the joint ranges (see the xfail test on the limits).
+#: Keep random postures this far inside the joint ranges (limits: see the round-trip test on them).
 MARGIN_RAD = 1e-9
 Q3_MIN_RAD = 0.05
 
@@ -73,13 +73,6 @@ def test_ik_inverts_fk(kin: Kinematics, u: np.ndarray) -> None:
     assert np.allclose(sol.q, q, atol=1e-7)
 
 
-@pytest.mark.xfail(
-    reason="package bug: Kinematics._inverse sets in_range = all(clip(q) == q) with no tolerance, "
-    "so a posture exactly on a joint limit comes back 4e-16 rad outside it after FK->IK "
-    "round-off and is flagged unreachable (in_range False), although within_limits() "
-    "treats the ranges as closed",
-    strict=True,
-)
 def test_joint_limit_posture_round_trips_as_reachable(kin: Kinematics) -> None:
     # A posture exactly on the joint limits (closed ranges, see within_limits) must be
     # reported reachable by IK(FK(q)).
