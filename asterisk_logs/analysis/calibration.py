@@ -59,18 +59,21 @@ class Residual:
         return self.ours - self.paper
 
 
-def residuals(model: RobotModel, samples: int = _SAMPLES) -> list[Residual]:
-    """Every published number the model can be compared with, paper beside ours."""
+def residuals(
+    model: RobotModel, samples: int = _SAMPLES, fitted_only: bool = False
+) -> list[Residual]:
+    """Every published number the model can be compared with, paper beside ours.
+
+    ``fitted_only`` skips the reported-only targets (Table II, maximum step), as the fit does.
+    """
     out: list[Residual] = []
     torques = lift_torques(model, np.array([0.9, 0.1]), samples)
     for name, paper in PAPER_TORQUE_KGFCM.items():
         for j, alpha in enumerate((0.9, 0.1)):
             ours = float(torques.max_nm[name][j]) / KGF_CM_TO_NM
             out.append(Residual(f"torque {name} a={alpha}", paper[j], ours, "kgf*cm", True))
-    for label, table, both in (
-        ("Table I", PAPER_TABLE_I, False),
-        ("Table II", PAPER_TABLE_II, True),
-    ):
+    tables = [("Table I", PAPER_TABLE_I, False), ("Table II", PAPER_TABLE_II, True)]
+    for label, table, both in tables[:1] if fitted_only else tables:
         for l_mm, paper_groups in table.items():
             ranges = support_ranges(model.with_ladder(rung_spacing_m=l_mm / 1e3), both, samples)
             for group, bounds in zip(("upper", "lower"), paper_groups, strict=True):
@@ -87,6 +90,8 @@ def residuals(model: RobotModel, samples: int = _SAMPLES) -> list[Residual]:
                         )
                     )
     out.append(Residual("span", PAPER_SPAN_M * 1e3, model.span_m * 1e3, "mm", True))
+    if fitted_only:
+        return out
     out.append(
         Residual("max step (reach)", PAPER_MAX_STEP_M * 1e3, max_step_m(model) * 1e3, "mm", False)
     )
@@ -127,7 +132,7 @@ def _vector(model: RobotModel, samples: int) -> FloatArray:
 
 def residuals_fitted(model: RobotModel, samples: int) -> list[Residual]:
     """The residuals the fit minimises."""
-    return [r for r in residuals(model, samples) if r.fitted and "max step" not in r.target]
+    return residuals(model, samples, fitted_only=True)
 
 
 def calibrate(model: RobotModel, samples: int = _SAMPLES) -> RobotModel:

@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "compare the geometry with every published number; --fit refits the link lengths",
         "asterisk calibrate --fit --write my-asterisk.toml",
     )
-    p.add_argument("--fit", action="store_true", help="run the least-squares fit (about a minute)")
+    p.add_argument("--fit", action="store_true", help="run the least-squares fit (about 30 s)")
     p.add_argument("--write", metavar="FILE", help="with --fit: write the fitted geometry to FILE")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_geometry_option(p)
