@@ -18,7 +18,17 @@ from asterisk_logs.controllers.base import ControllerParams, ControllerState
 from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import SCALAR_MATH_ERRORS, BoolArray, FloatArray, kinematics
 
-__all__ = ["FootSpaceController", "Measurement", "Update"]
+__all__ = ["FootSpaceController", "Measurement", "Update", "force_margin_eq5"]
+
+
+def force_margin_eq5(s_z: FloatArray, e_x: FloatArray, r_sq: FloatArray | float) -> FloatArray:
+    """Eq. (5): f_m = s_z √(r² − e_x²), 0 once |e_x| reaches r (elementwise, any shape)."""
+    f_m = np.multiply(e_x, e_x)
+    np.subtract(r_sq, f_m, out=f_m)
+    np.maximum(f_m, 0.0, out=f_m)
+    np.sqrt(f_m, out=f_m)
+    f_m *= s_z
+    return f_m
 
 
 @dataclass(frozen=True, eq=False, slots=True)

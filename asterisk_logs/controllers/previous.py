@@ -14,7 +14,12 @@ from typing import ClassVar
 import numpy as np
 
 from asterisk_logs.controllers.base import ControllerParams, param
-from asterisk_logs.controllers.footspace import FootSpaceController, Measurement, Update
+from asterisk_logs.controllers.footspace import (
+    FootSpaceController,
+    Measurement,
+    Update,
+    force_margin_eq5,
+)
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 
@@ -70,7 +75,7 @@ class ThreeLegController(FootSpaceController):
             m.p_dx + p.K1x * (self.body_distance_m - m.p_x),
             m.p_dx + p.K_free * (0.0 - m.e_x),
         )
-        f_m = self.support * np.sqrt(np.maximum(p.r * p.r - m.e_x * m.e_x, 0.0))
+        f_m = force_margin_eq5(self.support, m.e_x, p.r * p.r)
         ave_x, _ = self.group_average(m.p_x, self.support)
         ave_z, _ = self.group_average(m.p_z, self.support)
         return Update(

@@ -13,7 +13,12 @@ from typing import ClassVar
 import numpy as np
 
 from asterisk_logs.controllers.base import ControllerParams, param
-from asterisk_logs.controllers.footspace import FootSpaceController, Measurement, Update
+from asterisk_logs.controllers.footspace import (
+    FootSpaceController,
+    Measurement,
+    Update,
+    force_margin_eq5,
+)
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
@@ -126,13 +131,7 @@ class ForceDistributionController(FootSpaceController):
 
     def force_margin(self, s_z: FloatArray, e_x: FloatArray) -> FloatArray:
         """Eq. (5): f_m = s_z √(r² − e_x²), 0 once |e_x| reaches r (elementwise, any shape)."""
-        c = self._constants()
-        f_m = np.multiply(e_x, e_x)
-        np.subtract(c.r_sq, f_m, out=f_m)
-        np.maximum(f_m, c.zero, out=f_m)
-        np.sqrt(f_m, out=f_m)
-        f_m *= s_z
-        return f_m
+        return force_margin_eq5(s_z, e_x, self._constants().r_sq)
 
     def load_sum(self, e_z: FloatArray, s_z: FloatArray) -> float:
         """Step 5: e_zsum, the vertical load signal of the whole robot (all legs' e_z)."""
