@@ -5,6 +5,7 @@ from __future__ import annotations
 __all__ = [
     "AsteriskError",
     "GeometryError",
+    "MeasurementError",
     "ParameterError",
     "RegistryError",
     "UnreachableError",
@@ -37,3 +38,7 @@ class RegistryError(AsteriskError):
 
 class UnreachableError(AsteriskError):
     """A foot target lies outside the leg's workspace or joint ranges."""
+
+
+class MeasurementError(AsteriskError):
+    """A controller was given, or computed, a value it cannot use (NaN, inf)."""

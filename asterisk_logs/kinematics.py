@@ -46,6 +46,7 @@ import numpy.typing as npt
 
 from asterisk_logs.errors import UnreachableError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
+from asterisk_logs.legmath import NORM_EPS, ON_AXIS_M, RANGE_TOL_RAD, TickKinematics
 
 __all__ = [
     "FloatArray",
@@ -59,8 +60,6 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 _TWO_PI = 2.0 * math.pi
-#: Joint-range tolerance of the IK's in_range flag [rad]: FK/IK round-off at a limit.
-_RANGE_TOL_RAD = 1e-12
 
 
 def _wrap(angle: FloatArray) -> FloatArray:
@@ -69,104 +68,66 @@ def _wrap(angle: FloatArray) -> FloatArray:
 
 
 def _wrap_any(angle: Any) -> Any:
-    """Wrap angles to [-π, π): a float or an array (Python's float % matches np.remainder)."""
-    return (angle + math.pi) % _TWO_PI - math.pi
+    """Wrap angles to [-π, π), arrays or floats.
 
-
-class _ScalarOps:
-    """The numpy functions the leg formulas use, for one leg's Python floats.
-
-    The formulas below (``_fk_terms``, ``_supporting_terms``, ``_ik_terms``, ``_clamp_terms``)
-    are written once against this small namespace: ``numpy`` evaluates them vectorised over any
-    leading dimensions, ``_ScalarOps`` evaluates them on floats for one control tick, where six
-    legs of Python floats cost less than numpy's per-call overhead. Same operations in the same
-    order; ``math`` and numpy differ at most in the last bit of atan2/acos/hypot.
+    x - 2π·floor((x + π) / 2π): a third of np.remainder's cost; it may differ from the float
+    path's ``%`` (legmath) by an ulp of 2π.
     """
-
-    sin = staticmethod(math.sin)
-    cos = staticmethod(math.cos)
-    arctan2 = staticmethod(math.atan2)
-    arccos = staticmethod(math.acos)
-    hypot = staticmethod(math.hypot)
-    sqrt = staticmethod(math.sqrt)
-
-    @staticmethod
-    def where(cond: bool, a: float, b: float) -> float:
-        return a if cond else b
-
-    @staticmethod
-    def maximum(a: float, b: float) -> float:
-        return a if (a >= b or math.isnan(a)) else b  # NaN propagates, like np.maximum
-
-    @staticmethod
-    def minimum(a: float, b: float) -> float:
-        return a if (a <= b or math.isnan(a)) else b
-
-    @staticmethod
-    def logical_and(a: bool, b: bool) -> bool:
-        return a and b
-
-    @staticmethod
-    def logical_not(a: bool) -> bool:
-        return not a
+    shifted = angle + math.pi
+    return shifted - _TWO_PI * np.floor(shifted / _TWO_PI) - math.pi
 
 
-#: Errors the float formulas raise where numpy returns inf/NaN with a warning (sin(inf), ...):
-#: the controllers then evaluate the same formulas with numpy.
-SCALAR_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
-
-
-def _fk_terms(  # noqa: PLR0917 (one formula, both backends)
-    xp: Any, psi: Any, q2: Any, q23: Any, l1: float, l2: float, l3: float
+def _fk_terms(  # noqa: PLR0917 (flat formula arguments)
+    psi: Any, q2: Any, q23: Any, l1: float, l2: float, l3: float
 ) -> tuple[Any, ...]:
     """FK terms: sin/cos of ψ, q2, q2+q3 and the in-plane coordinates a (along u(ψ)), b (x)."""
-    sp, cp = xp.sin(psi), xp.cos(psi)
-    s2, c2 = xp.sin(q2), xp.cos(q2)
-    s23, c23 = xp.sin(q23), xp.cos(q23)
+    sp, cp = np.sin(psi), np.cos(psi)
+    s2, c2 = np.sin(q2), np.cos(q2)
+    s23, c23 = np.sin(q23), np.cos(q23)
     a = l1 + l2 * c2 + l3 * c23
     b = l2 * s2 + l3 * s23
     return sp, cp, s2, c2, s23, c23, a, b
 
 
-def _supporting_terms(xp: Any, cp: Any, s23: Any, c23: Any, side: Any) -> tuple[Any, Any]:
+def _supporting_terms(cp: Any, s23: Any, c23: Any, side: Any) -> tuple[Any, Any]:
     """(s_dx, s_dz): the side-view foot direction turned by 90° towards the hook's closed side."""
     fx = -s23
     fz = -c23 * cp
-    norm = xp.hypot(fx, fz)
+    norm = np.sqrt(fx * fx + fz * fz)  # = legmath bit for bit (np.hypot rounds differently)
     # A tibia along y (perpendicular to the side view) has no supporting direction there.
-    scale = side / xp.where(norm > 1e-12, norm, 1.0)
+    scale = side / np.where(norm > NORM_EPS, norm, 1.0)
     return fz * scale, -fx * scale
 
 
-def _ik_terms(  # noqa: PLR0917 (one formula, both backends)
-    xp: Any, k: Kinematics, px: Any, py: Any, pz: Any, j1_y: Any, j1_z: Any, phi: Any, ref: Any
+def _ik_terms(  # noqa: PLR0917 (flat formula arguments)
+    k: Kinematics, px: Any, py: Any, pz: Any, j1_y: Any, j1_z: Any, phi: Any, ref: Any
 ) -> tuple[Any, ...]:
     """Unclamped (q1, q2, q3), in_reach and excess of one target per leg (module docstring)."""
     dy = py - j1_y
     dz = pz - j1_z
-    rho = xp.hypot(dy, dz)
-    psi = xp.arctan2(dy, dz)
-    q1a = _wrap_any(psi - phi)
-    q1b = _wrap_any(q1a + math.pi)
-    use_b = abs(_wrap_any(q1b - ref)) < abs(_wrap_any(q1a - ref))
-    on_axis = rho < 1e-9
-    q1 = xp.where(on_axis, ref, xp.where(use_b, q1b, q1a))
-    a = xp.where(xp.logical_and(use_b, xp.logical_not(on_axis)), -rho, rho) - k.l1
+    rho = np.sqrt(dy * dy + dz * dz)
+    q1a = _wrap_any(np.arctan2(dy, dz) - phi)
+    # The other branch q1a + π is nearer to ref iff q1a is more than π/2 from it.
+    use_b = abs(_wrap_any(q1a - ref)) > 0.5 * math.pi
+    on_axis = rho < ON_AXIS_M
+    q1 = np.where(on_axis, ref, np.where(use_b, _wrap_any(q1a + math.pi), q1a))
+    a = np.where(np.logical_and(use_b, np.logical_not(on_axis)), -rho, rho) - k.l1
     b = px
     d2 = a * a + b * b
     c3 = (d2 - k.l2 * k.l2 - k.l3 * k.l3) / (2.0 * k.l2 * k.l3)
     in_reach = abs(c3) <= 1.0
-    dist = xp.sqrt(d2)
-    excess = xp.maximum(dist - k.reach_max, 0.0) + xp.maximum(k.reach_min - dist, 0.0)
-    c3 = xp.minimum(xp.maximum(c3, -1.0), 1.0)
-    q3 = k.elbow * xp.arccos(c3)
-    q2 = _wrap_any(xp.arctan2(b, a) - xp.arctan2(k.l3 * xp.sin(q3), k.l2 + k.l3 * c3))
+    dist = np.sqrt(d2)
+    excess = np.maximum(dist - k.reach_max, 0.0) + np.maximum(k.reach_min - dist, 0.0)
+    c3 = np.minimum(np.maximum(c3, -1.0), 1.0)
+    q3 = k.elbow * np.arccos(c3)
+    s3 = k.elbow * np.sqrt(1.0 - c3 * c3)  # sin q3
+    q2 = _wrap_any(np.arctan2(b, a) - np.arctan2(k.l3 * s3, k.l2 + k.l3 * c3))
     return q1, q2, q3, in_reach, excess
 
 
-def _clamp_terms(xp: Any, q: Any, lo: Any, hi: Any) -> Any:
+def _clamp_terms(q: Any, lo: Any, hi: Any) -> Any:
     """A joint angle clamped into [lo, hi] (np.clip for lo <= hi)."""
-    return xp.minimum(xp.maximum(q, lo), hi)
+    return np.minimum(np.maximum(q, lo), hi)
 
 
 def side_angle_deg(x: FloatArray | float, z: FloatArray | float) -> FloatArray:
@@ -230,24 +191,16 @@ class Kinematics:
         # Reachable annulus of the two-link J2-J3 chain.
         self.reach_max = self.l2 + self.l3
         self.reach_min = abs(self.l2 - self.l3)
-        # Per-leg constants as Python floats for the one-tick float path (``_forward_legs``...).
-        self._legs = tuple(
-            zip(
-                phi.tolist(),
-                self.j1_y.tolist(),
-                self.j1_z.tolist(),
-                self.hook_sides.tolist(),
-                strict=True,
-            )
-        )
         self._q_lo = tuple(self.q_min.tolist())
         self._q_hi = tuple(self.q_max.tolist())
+        #: The same formulas on floats for one control tick (asterisk_logs.legmath).
+        self.tick = TickKinematics(self)
 
     # ----------------------------------------------------------------- forward
     def _planar(self, q: FloatArray) -> tuple[FloatArray, ...]:
         """Shared terms of FK: sin/cos of ψ, q2, q2+q3 and the in-plane coordinates a, b."""
         q2 = q[..., 1]
-        return _fk_terms(np, self.phi + q[..., 0], q2, q2 + q[..., 2], self.l1, self.l2, self.l3)
+        return _fk_terms(self.phi + q[..., 0], q2, q2 + q[..., 2], self.l1, self.l2, self.l3)
 
     def _foot(self, sp: FloatArray, cp: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
         """Foot positions (..., 6, 3) from the shared FK terms."""
@@ -256,32 +209,6 @@ class Kinematics:
         p[..., 1] = self.j1_y + a * sp
         p[..., 2] = self.j1_z + a * cp
         return p
-
-    def _forward_legs(
-        self, q_rows: list[list[float]]
-    ) -> tuple[list[list[float]], list[list[float]]]:
-        """One tick in floats: foot positions and supporting directions, 6 rows each.
-
-        ``q_rows`` is ``q.tolist()`` of a (6, 3) array. Same formulas as :meth:`forward` and
-        :meth:`supporting_direction`; may raise one of ``SCALAR_MATH_ERRORS`` for inf input.
-        """
-        l1, l2, l3 = self.l1, self.l2, self.l3
-        feet: list[list[float]] = []
-        support: list[list[float]] = []
-        for (phi, j1_y, j1_z, side), (q1, q2, q3) in zip(self._legs, q_rows, strict=True):
-            sp, cp, _, _, s23, c23, a, b = _fk_terms(_ScalarOps, phi + q1, q2, q2 + q3, l1, l2, l3)
-            feet.append([b, j1_y + a * sp, j1_z + a * cp])
-            support.append(list(_supporting_terms(_ScalarOps, cp, s23, c23, side)))
-        return feet, support
-
-    def _feet_legs(self, q_rows: list[list[float]]) -> list[list[float]]:
-        """One tick in floats: foot positions (6 rows) of :meth:`forward`, without s_d."""
-        l1, l2, l3 = self.l1, self.l2, self.l3
-        feet: list[list[float]] = []
-        for (phi, j1_y, j1_z, _), (q1, q2, q3) in zip(self._legs, q_rows, strict=True):
-            sp, cp, _, _, _, _, a, b = _fk_terms(_ScalarOps, phi + q1, q2, q2 + q3, l1, l2, l3)
-            feet.append([b, j1_y + a * sp, j1_z + a * cp])
-        return feet
 
     def forward(self, q: FloatArray) -> FloatArray:
         """Foot (hook centre) positions (..., 6, 3) [m] in the body frame for joint angles q."""
@@ -338,8 +265,13 @@ class Kinematics:
         _, cp, _, _, s23, c23, _, _ = self._planar(np.asarray(q, dtype=np.float64))
         return self._supporting(cp, s23, c23)
 
+    def feet_and_supporting(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`forward` and :meth:`supporting_direction` together, sharing the FK terms."""
+        sp, cp, _, _, s23, c23, a, b = self._planar(np.asarray(q, dtype=np.float64))
+        return self._foot(sp, cp, a, b), self._supporting(cp, s23, c23)
+
     def _supporting(self, cp: FloatArray, s23: FloatArray, c23: FloatArray) -> FloatArray:
-        s_dx, s_dz = _supporting_terms(np, cp, s23, c23, self.hook_sides)
+        s_dx, s_dz = _supporting_terms(cp, s23, c23, self.hook_sides)
         out = np.empty((*np.shape(s_dx), 2))
         out[..., 0] = s_dx
         out[..., 1] = s_dz
@@ -360,43 +292,22 @@ class Kinematics:
         self, px: FloatArray, py: FloatArray, pz: FloatArray, ref: FloatArray
     ) -> IKSolution:
         q1, q2, q3, in_reach, excess = _ik_terms(
-            np, self, px, py, pz, self.j1_y, self.j1_z, self.phi, ref
+            self, px, py, pz, self.j1_y, self.j1_z, self.phi, ref
         )
         q = np.stack((q1, q2, q3), axis=-1)
         clamped = np.empty(q.shape)
         for j in range(N_JOINTS):
-            clamped[..., j] = _clamp_terms(np, q[..., j], self._q_lo[j], self._q_hi[j])
+            clamped[..., j] = _clamp_terms(q[..., j], self._q_lo[j], self._q_hi[j])
         # Closed ranges, with round-off of a posture exactly on a limit counted as inside.
-        in_range = np.all(np.abs(clamped - q) <= _RANGE_TOL_RAD, axis=-1)
+        in_range = np.all(
+            (q >= self.q_min - RANGE_TOL_RAD) & (q <= self.q_max + RANGE_TOL_RAD), axis=-1
+        )
         return IKSolution(
             q=clamped,
             in_reach=np.asarray(in_reach),
             in_range=np.asarray(in_range),
             excess_m=np.asarray(excess, dtype=np.float64),
         )
-
-    def _inverse_legs(
-        self, px: list[float], py: list[float], pz: list[float], ref: list[float]
-    ) -> tuple[list[list[float]], list[bool]]:
-        """One tick in floats: clamped joint angles (6 rows) and whether each leg is reachable.
-
-        Same formulas as :meth:`inverse`; may raise one of ``SCALAR_MATH_ERRORS`` for inf input.
-        """
-        lo1, lo2, lo3 = self._q_lo
-        hi1, hi2, hi3 = self._q_hi
-        rows: list[list[float]] = []
-        reachable: list[bool] = []
-        for (phi, j1_y, j1_z, _), x, y, z, r in zip(self._legs, px, py, pz, ref, strict=True):
-            q1, q2, q3, in_reach, _ = _ik_terms(_ScalarOps, self, x, y, z, j1_y, j1_z, phi, r)
-            c1 = _clamp_terms(_ScalarOps, q1, lo1, hi1)
-            c2 = _clamp_terms(_ScalarOps, q2, lo2, hi2)
-            c3 = _clamp_terms(_ScalarOps, q3, lo3, hi3)
-            rows.append([c1, c2, c3])
-            tol = _RANGE_TOL_RAD
-            reachable.append(
-                in_reach and abs(c1 - q1) <= tol and abs(c2 - q2) <= tol and abs(c3 - q3) <= tol
-            )
-        return rows, reachable
 
     def clamp(self, q: FloatArray) -> FloatArray:
         """Clamp joint angles (..., 6, 3) into the joint ranges."""

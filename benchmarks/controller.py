@@ -3,12 +3,13 @@
 Prints, for each controller (proposed, previous), the µs per ``step()`` on realistic inputs (the
 lift start posture, closed loop: measured = last command + σ = 0.002 rad noise, d_move = 0 for
 200 steps then ±0.0005 m in 150 mm strokes), best of
-5 repeats, and its ratio to the 35 µs target; then the µs per tick of the same per-leg work
+9 repeats, and its ratio to the 35 µs target, and the proposed method through its numpy step
+methods (the reference the float path transcribes); then the µs per tick of the same per-leg work
 evaluated vectorised over 34,000 ticks with the public Kinematics methods and the proposed
 controller's elementwise support_flags/force_margin, and the ratio step-loop / vectorised
 (target >= 20x).
 
-    python benchmarks/controller.py [--steps 5000] [--ticks 34000] [--repeats 5] [--json]
+    python benchmarks/controller.py [--steps 5000] [--ticks 34000] [--repeats 9] [--json]
 """
 
 from __future__ import annotations
@@ -49,8 +50,12 @@ def _inputs(steps: int, seed: int) -> tuple[FloatArray, list[float]]:
     return qs, moves
 
 
-def step_us(cls: Any, steps: int, repeats: int) -> float:
-    """Best-of-``repeats`` µs per step of a fresh controller over ``steps`` ticks."""
+def step_us(cls: Any, steps: int, repeats: int, fused: bool = True) -> float:
+    """Best-of-``repeats`` µs per step of a fresh controller over ``steps`` ticks.
+
+    ``fused=False`` runs the overridable numpy step methods instead of the float transcription
+    (what a user writing the controller with numpy would get).
+    """
     model = default_model()
     qs, moves = _inputs(steps, seed=0)
     rows = list(qs)
@@ -58,6 +63,7 @@ def step_us(cls: Any, steps: int, repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
         controller = cls(model)
+        controller.fused = fused
         step = controller.step
         # Closed loop with an ideal servo plus encoder noise: measured = last command + noise.
         q_cmd = rows[0]
@@ -79,9 +85,8 @@ def vectorised_us(ticks: int, repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        p = k.forward(qs)  # FK
+        p, s_d = k.feet_and_supporting(qs)  # FK and supporting directions
         e = p - p_d  # foot position errors
-        s_d = k.supporting_direction(qs)
         s_x, s_z = controller.support_flags(s_d)
         f_m = controller.force_margin(s_z, e[..., 0])  # eq. (5)
         sol = k.inverse(p_d + 0.5 * e, qs[..., 0])  # IK, J1 branch from the measured q1
@@ -94,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--ticks", type=int, default=34000)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=9)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
 
@@ -103,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
         us = step_us(cls, args.steps, args.repeats)
         result[f"{cls.name}_step_us"] = us
         result[f"{cls.name}_step_vs_target"] = us / STEP_TARGET_US
+    numpy_us = step_us(ForceDistributionController, args.steps, args.repeats, fused=False)
+    result["proposed_numpy_step_us"] = numpy_us
+    result["numpy_over_fused"] = numpy_us / result["proposed_step_us"]
     vec = vectorised_us(args.ticks, args.repeats)
     result["vectorised_tick_us"] = vec
     result["step_over_vectorised"] = result["proposed_step_us"] / vec
@@ -119,6 +127,10 @@ def main(argv: list[str] | None = None) -> int:
             f"  {name:9s} {us:8.1f} µs/step   {us / STEP_TARGET_US:5.2f}x the "
             f"{STEP_TARGET_US:.0f} µs target ({ok})"
         )
+    print(
+        f"  proposed with its numpy step methods {numpy_us:.1f} µs/step: the float path is "
+        f"{result['numpy_over_fused']:.2f}x faster"
+    )
     ratio = result["step_over_vectorised"]
     ok = "meets" if ratio >= VECTOR_RATIO_TARGET else "misses"
     print(f"vectorised per-leg math, {args.ticks} ticks: {vec:8.3f} µs/tick")

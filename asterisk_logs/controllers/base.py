@@ -12,13 +12,12 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, ClassVar, Protocol, Self, runtime_checkable
+from typing import Any, Protocol, Self, runtime_checkable
 
-import numpy as np
-
+from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
-from asterisk_logs.kinematics import BoolArray, FloatArray
+from asterisk_logs.kinematics import FloatArray
 
 __all__ = [
     "Controller",
@@ -90,71 +89,6 @@ def parse_overrides(items: list[str]) -> dict[str, str]:
             raise ParameterError(f"override {item!r} is not NAME=VALUE", "write it like K1z=0.2")
         out[name.strip()] = value.strip()
     return out
-
-
-@dataclass(frozen=True, eq=False)
-class ControllerState:
-    """What a controller computed on one tick (SI units, body frame, legs 0–5).
-
-    Per leg: ``p`` measured foot positions (6, 3) [m]; ``p_d`` commanded foot positions for the
-    next sample (6, 3) [m]; ``e`` = p - p_d of this sample (6, 3) [m]; ``E`` = √(e_x² + e_z²)
-    (6,) [m]; ``s_d`` supporting directions (6, 2) as (x, z); ``s_x``, ``s_z`` support flags
-    (6,) [1]; ``f_m`` force margins (6,) [m, position-error units of eq. (5)]; ``q_cmd`` joint
-    commands (6, 3) [rad]; ``reachable`` (6,) the command reached p_d without clamping.
-    Scalars: ``f_x1``, ``f_x2`` [N]; ``e_zsum`` [m]; ``p_ave`` (2, 2) average (x, z) of the
-    supporting legs of the upper and of the lower rung [m]; ``d_move`` [m per sample];
-    ``z_ref`` reference of the body motion [m] (proposed: Σ d_move; previous: p̂_dz3, the ideal
-    position of the mid lower foot).
-    """
-
-    tick: int
-    p: FloatArray
-    p_d: FloatArray
-    e: FloatArray
-    E: FloatArray
-    s_d: FloatArray
-    s_x: FloatArray
-    s_z: FloatArray
-    f_m: FloatArray
-    q_cmd: FloatArray
-    reachable: BoolArray
-    f_x1: float
-    f_x2: float
-    e_zsum: float
-    p_ave: FloatArray
-    d_move: float
-    z_ref: float
-
-    ARRAY_FIELDS: ClassVar[tuple[str, ...]] = (
-        "p",
-        "p_d",
-        "e",
-        "E",
-        "s_d",
-        "s_x",
-        "s_z",
-        "f_m",
-        "q_cmd",
-        "reachable",
-        "p_ave",
-    )
-    SCALAR_FIELDS: ClassVar[tuple[str, ...]] = (
-        "tick",
-        "f_x1",
-        "f_x2",
-        "e_zsum",
-        "d_move",
-        "z_ref",
-    )
-
-    def identical(self, other: ControllerState) -> bool:
-        """Bit-for-bit equality of every field."""
-        return all(
-            np.array_equal(getattr(self, n), getattr(other, n)) for n in self.ARRAY_FIELDS
-        ) and all(
-            np.asarray(getattr(self, n)).tobytes() == np.asarray(getattr(other, n)).tobytes()
-            for n in self.SCALAR_FIELDS
-        )
 
 
 @runtime_checkable

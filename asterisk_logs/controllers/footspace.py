@@ -8,17 +8,21 @@ reference height z_ref.
 
 from __future__ import annotations
 
+import math
+import operator
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
 from asterisk_logs.analysis.forces import horizontal_forces
 from asterisk_logs.controllers.base import ControllerParams, ControllerState
-from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
-from asterisk_logs.kinematics import SCALAR_MATH_ERRORS, BoolArray, FloatArray, kinematics
+from asterisk_logs.errors import MeasurementError
+from asterisk_logs.geometry import N_JOINTS, N_LEGS, UPPER_LEGS, RobotModel
+from asterisk_logs.kinematics import FloatArray, kinematics
+from asterisk_logs.legmath import Flat, all_finite
 
-__all__ = ["FootSpaceController", "Measurement", "Update", "force_margin_eq5"]
+__all__ = ["FootSpaceController", "Measurement", "TickUpdate", "Update", "force_margin_eq5"]
 
 
 def force_margin_eq5(s_z: FloatArray, e_x: FloatArray, r_sq: FloatArray | float) -> FloatArray:
@@ -43,6 +47,26 @@ class Measurement:
     s_d: FloatArray
     p_dx: FloatArray
     p_dz: FloatArray
+
+
+class TickUpdate(NamedTuple):
+    """:class:`Update` as Python floats: (6,) lists, p_ave flat as [x_up, z_up, x_low, z_low]."""
+
+    p_dx: list[float]
+    p_dz: list[float]
+    s_x: list[float]
+    s_z: list[float]
+    f_m: list[float]
+    e_zsum: float
+    p_ave: list[float]
+
+
+def _first_bad(values: Flat) -> str:
+    """Name the first non-finite value of a flat (6 x 3) tick: 'leg 2 [1] = nan'."""
+    for i, v in enumerate(values):
+        if not math.isfinite(v):
+            return f"leg {i // 3} [{i % 3}] = {v}"
+    return "none"
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -80,8 +104,12 @@ class FootSpaceController:
         #: Signed horizontal rung force of each leg's rung (paper IV-C step 1) [N].
         self.f_x_leg = np.where(self.upper, self.f_x1, self.f_x2)
         self.body_distance_m = model.ladder.body_distance_m
-        self._p_d: FloatArray | None = None
+        #: Commanded foot positions (18 floats, leg-major); empty until reset.
+        self._p_d_flat: Flat = []
         self._z_ref = 0.0
+        #: Use :meth:`fused_update` (floats) when the class offers one; False forces the
+        #: overridable numpy methods (the tests compare the two).
+        self.fused = True
         self._tick = 0
         self._state: ControllerState | None = None
 
@@ -101,8 +129,9 @@ class FootSpaceController:
     def reset(self, q_measured: FloatArray) -> None:
         """Start from the measured posture: commanded foot positions := measured ones."""
         q = np.asarray(q_measured, dtype=np.float64)
-        self._p_d = self._k.forward(q)
-        self._z_ref = self.initial_reference(self._p_d)
+        p_d = self._k.forward(q)
+        self._p_d_flat = p_d.ravel().tolist()
+        self._z_ref = self.initial_reference(p_d)
         self._tick = 0
         self._state = None
 
@@ -112,7 +141,7 @@ class FootSpaceController:
 
     def restore(self, state: ControllerState) -> None:
         """Continue as if ``state`` had been the last step (forced replay)."""
-        self._p_d = np.array(state.p_d, dtype=np.float64)
+        self._p_d_flat = np.asarray(state.p_d, dtype=np.float64).ravel().tolist()
         self._z_ref = float(state.z_ref)
         self._tick = int(state.tick) + 1
         self._state = state
@@ -122,93 +151,136 @@ class FootSpaceController:
         """New commanded foot positions from one tick's measurement (subclasses)."""
         raise NotImplementedError
 
+    def fused_update(
+        self, feet: Flat, support: Flat, e: Flat, p_d: Flat, d_move: float
+    ) -> TickUpdate | None:
+        """The same as :meth:`update` on flat float lists, or None to use :meth:`update`.
+
+        ``feet``, ``e``, ``p_d``: 18 values (x y z per leg); ``support``: 12 (s_dx s_dz per leg)
+        (:mod:`asterisk_logs.legmath`). A built-in controller returns its float transcription of
+        :meth:`update` here while no step method is overridden; the tests hold the two equal.
+        """
+        return None
+
     def step(self, q_measured: FloatArray, d_move: float) -> FloatArray:
         """One control period: measured angles (6, 3) [rad], body motion [m] -> commands (6, 3)."""
         q = np.asarray(q_measured, dtype=np.float64)
-        if self._p_d is None:
+        if q.shape != (N_LEGS, N_JOINTS):
+            raise ValueError(f"q_measured must have shape (6, 3), got {q.shape}")
+        q_flat: Flat = q.ravel().tolist()
+        if not (all_finite(q_flat) and math.isfinite(d_move)):
+            raise MeasurementError(
+                f"tick {self._tick}: non-finite input ({_first_bad(q_flat)}, d_move = {d_move})",
+                "pass only fresh, valid readings to step(); hold the last command otherwise",
+            )
+        if not self._p_d_flat:
             self.reset(q)
-        assert self._p_d is not None
-        k = self._k
+        tk = self._k.tick
         # IV-C steps 2, 3, 5: foot positions, errors and supporting directions from the angles.
-        # The leg formulas run on Python floats for one tick (kinematics._ScalarOps); numpy
-        # evaluates the same formulas if the floats fail (inf input).
-        q_rows = q.tolist()
-        try:
-            feet, support = k._forward_legs(q_rows)
-            p = np.array(feet)
-            s_d = np.array(support)
-        except SCALAR_MATH_ERRORS:
-            sp, cp, _, _, s23, c23, a, b = k._planar(q)
-            p = k._foot(sp, cp, a, b)
-            s_d = k._supporting(cp, s23, c23)
-        p_d = self._p_d
-        e = p - p_d
-        e_x = e[:, 0]
-        e_z = e[:, 2]
+        feet, support = tk.forward(q_flat)
+        p_d = self._p_d_flat
+        e = list(map(operator.sub, feet, p_d))
+        z_ref = self._z_ref + d_move
+        # A fused (float) update of finite inputs is finite; an overridden one is checked.
+        u = self.fused_update(feet, support, e, p_d, d_move) if self.fused else None
+        checked = u is None
+        if u is None:
+            u = self._numpy_update(feet, support, e, p_d, d_move, z_ref)
+        # Step 9: joint commands by inverse kinematics; the J1 branch follows the measured q1.
+        target = p_d.copy()
+        target[0::3] = u.p_dx
+        target[2::3] = u.p_dz
+        if checked and not all_finite(target):
+            raise MeasurementError(
+                f"tick {self._tick}: {self.name} computed non-finite foot targets "
+                f"({_first_bad(target)})",
+                "check the overridden step methods of the controller for division by zero",
+            )
+        q_cmd, reachable = tk.inverse(target, q_flat[0::3])
+        if not all(reachable):
+            # Anti-windup: command what the leg can reach, not a target that runs away.
+            reached = tk.feet(q_cmd)
+            for leg, ok in enumerate(reachable):
+                if not ok:
+                    target[3 * leg : 3 * leg + 3] = reached[3 * leg : 3 * leg + 3]
+        self._state = self._record(feet, target, e, support, u, q_cmd, reachable, d_move, z_ref)
+        self._p_d_flat = target
+        self._z_ref = z_ref
+        self._tick += 1
+        return self._state.q_cmd
+
+    def _numpy_update(  # noqa: PLR0917 (internal)
+        self, feet: Flat, support: Flat, e: Flat, p_d: Flat, d_move: float, z_ref: float
+    ) -> TickUpdate:
+        """Run the overridable :meth:`update` on (6,) arrays and return its result as lists."""
+        p = np.array(feet).reshape(N_LEGS, 3)
+        err = np.array(e).reshape(N_LEGS, 3)
+        pd = np.array(p_d).reshape(N_LEGS, 3)
         m = Measurement(
             p_x=p[:, 0],
             p_y=p[:, 1],
             p_z=p[:, 2],
-            e_x=e_x,
-            e_z=e_z,
-            s_d=s_d,
-            p_dx=p_d[:, 0],
-            p_dz=p_d[:, 2],
+            e_x=err[:, 0],
+            e_z=err[:, 2],
+            s_d=np.array(support).reshape(N_LEGS, 2),
+            p_dx=pd[:, 0],
+            p_dz=pd[:, 2],
         )
-        z_ref = self._z_ref + d_move
         u = self.update(m, d_move, z_ref)
-        # Step 9: joint commands by inverse kinematics; the J1 branch follows the measured q1.
-        target = np.empty((N_LEGS, 3))
-        target[:, 0] = u.p_dx
-        target[:, 1] = p_d[:, 1]
-        target[:, 2] = u.p_dz
-        q_cmd, reachable, cmd_rows = self._solve(target, q, q_rows)
-        if not reachable.all():
-            # Anti-windup: command what the leg can reach, not a target that runs away.
-            try:
-                reached = np.array(k._feet_legs(cmd_rows)) if cmd_rows else k.forward(q_cmd)
-            except SCALAR_MATH_ERRORS:
-                reached = k.forward(q_cmd)
-            target = np.where(reachable[:, None], target, reached)
-        self._state = ControllerState(
+
+        def flat(values: object, n: int = N_LEGS) -> Flat:
+            out: Flat = np.broadcast_to(np.asarray(values, dtype=np.float64), (n,)).tolist()
+            return out
+
+        return TickUpdate(
+            p_dx=flat(u.p_dx),
+            p_dz=flat(u.p_dz),
+            s_x=flat(u.s_x),
+            s_z=flat(u.s_z),
+            f_m=flat(u.f_m),
+            e_zsum=float(u.e_zsum),
+            p_ave=flat(np.asarray(u.p_ave, dtype=np.float64).reshape(4), 4),
+        )
+
+    def _record(  # noqa: PLR0917 (internal)
+        self,
+        feet: Flat,
+        target: Flat,
+        e: Flat,
+        support: Flat,
+        u: TickUpdate,
+        q_cmd: Flat,
+        reachable: Flat,
+        d_move: float,
+        z_ref: float,
+    ) -> ControllerState:
+        """The tick's record: one buffer in STATE_LAYOUT order (one numpy call)."""
+        # E = √(e_x² + e_z²) written out (not hypot), so numpy gives the same bits.
+        e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
+        values = np.array(
+            [
+                *feet,
+                *target,
+                *e,
+                *q_cmd,
+                *support,
+                *e_mag,
+                *u.s_x,
+                *u.s_z,
+                *u.f_m,
+                *u.p_ave,
+                *reachable,
+            ]
+        )
+        return ControllerState(
             tick=self._tick,
-            p=p,
-            p_d=target,
-            e=e,
-            E=np.hypot(e_x, e_z),
-            s_d=s_d,
-            s_x=u.s_x,
-            s_z=u.s_z,
-            f_m=u.f_m,
-            q_cmd=q_cmd,
-            reachable=reachable,
+            values=values,
             f_x1=self.f_x1,
             f_x2=self.f_x2,
             e_zsum=u.e_zsum,
-            p_ave=u.p_ave,
             d_move=float(d_move),
             z_ref=z_ref,
         )
-        self._p_d = target
-        self._z_ref = z_ref
-        self._tick += 1
-        return q_cmd
-
-    def _solve(
-        self, target: FloatArray, q: FloatArray, q_rows: list[list[float]]
-    ) -> tuple[FloatArray, BoolArray, list[list[float]]]:
-        """IK of the targets (6, 3), J1 branch from the measured q1.
-
-        Returns (q_cmd, reachable, q_cmd as rows of floats, empty if numpy had to solve).
-        """
-        k = self._k
-        try:
-            x, y, z = target.T.tolist()
-            rows, ok = k._inverse_legs(x, y, z, [row[0] for row in q_rows])
-            return np.array(rows), np.array(ok), rows
-        except SCALAR_MATH_ERRORS:
-            sol = k._inverse(target[:, 0], target[:, 1], target[:, 2], q[:, 0])
-            return sol.q, sol.in_reach & sol.in_range, []
 
     # ------------------------------------------------------ shared pieces
     def group_average(
@@ -219,11 +291,13 @@ class FootSpaceController:
         Returns ((2,) upper/lower means, (6,) each leg's group mean). A group with no such leg
         falls back to the mean over all its legs (they hold the same rung).
         """
-        v = values.tolist()
-        w = weights.tolist()
+        out = np.array(self.group_means(values.tolist(), weights.tolist()))
+        return out, out[self._leg_group]
+
+    def group_means(self, values: list[float], weights: list[float]) -> list[float]:
+        """:meth:`group_average` on floats: [upper mean, lower mean]."""
         means = []
         for legs in self._group_legs:
-            chosen = [v[i] for i in legs if w[i] > 0] or [v[i] for i in legs]
-            means.append(sum(chosen) / len(chosen))  # = np.mean for up to 3 legs, bit for bit
-        out = np.array(means)
-        return out, out[self._leg_group]
+            chosen = [values[i] for i in legs if weights[i] > 0] or [values[i] for i in legs]
+            means.append(math.fsum(chosen) / len(chosen))
+        return means

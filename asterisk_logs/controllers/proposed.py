@@ -7,6 +7,7 @@ Each step is a method a subclass can override: :meth:`support_flags` (IV-B, Fig.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -16,16 +17,31 @@ from asterisk_logs.controllers.base import ControllerParams, param
 from asterisk_logs.controllers.footspace import (
     FootSpaceController,
     Measurement,
+    TickUpdate,
     Update,
     force_margin_eq5,
 )
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
+from asterisk_logs.legmath import Flat
 
 __all__ = ["ForceDistributionController", "ProposedParams"]
 
 _PAPER = "paper IV-D"
+#: The step methods :meth:`ForceDistributionController.fused_update` transcribes: overriding
+#: any of them makes the controller use them (numpy) instead.
+STEP_METHODS = (
+    "update",
+    "support_flags",
+    "force_margin",
+    "load_sum",
+    "average_positions",
+    "z_command",
+    "x_command",
+    "group_average",
+    "group_means",
+)
 
 
 @dataclass(frozen=True)
@@ -108,6 +124,12 @@ class ForceDistributionController(FootSpaceController):
         super().__init__(model, params or ProposedParams())
         self.p: ProposedParams = self._params  # type: ignore[assignment]
         self._consts = _Constants(self.p, self.body_distance_m)
+        cls = type(self)
+        self._transcribed = all(
+            getattr(cls, n) is getattr(ForceDistributionController, n) for n in STEP_METHODS
+        )
+        self._sign_f = [(f > 0.0) - (f < 0.0) for f in self.f_x_leg.tolist()]
+        self._leg_groups = self._leg_group.tolist()
 
     def _constants(self) -> _Constants:
         """The 0-d parameter copies, rebuilt if ``p`` or the body distance was replaced."""
@@ -135,7 +157,7 @@ class ForceDistributionController(FootSpaceController):
 
     def load_sum(self, e_z: FloatArray, s_z: FloatArray) -> float:
         """Step 5: e_zsum, the vertical load signal of the whole robot (all legs' e_z)."""
-        return float(np.add.reduce(e_z))
+        return math.fsum(e_z.tolist())
 
     def average_positions(
         self, m: Measurement, s_x: FloatArray, s_z: FloatArray
@@ -164,7 +186,7 @@ class ForceDistributionController(FootSpaceController):
         """Eq. (6) for legs with s_z > 0, eq. (7) for the others."""
         c = self._constants()
         support = s_z > c.zero
-        total = float(np.add.reduce(f_m[support]))
+        total = math.fsum(f_m[support].tolist())
         # Every supporting leg at its error limit: share the load equally.
         share = f_m / total if total > 0 else support / max(int(np.count_nonzero(support)), 1)
         base = m.p_dz + d_move
@@ -212,4 +234,73 @@ class ForceDistributionController(FootSpaceController):
             f_m=f_m,
             e_zsum=e_zsum,
             p_ave=p_ave,
+        )
+
+    # ------------------------------------------------------ float transcription
+    def fused_update(
+        self, feet: Flat, support: Flat, e: Flat, p_d: Flat, d_move: float
+    ) -> TickUpdate | None:
+        """:meth:`update` (steps 4–8) on floats, the same operations in the same order.
+
+        Used by :meth:`step` while no method of ``STEP_METHODS`` is overridden; numpy's
+        per-call overhead would otherwise be most of the step. The tests hold it equal to
+        :meth:`update` (values equal; numpy's SIMD max may differ only in the sign of a zero).
+        """
+        if not self._transcribed:
+            return None
+        p = self.p
+        b2 = p.b2
+        b_span = p.b1 - p.b2
+        r_sq = p.r * p.r
+        k1z, k2z, k3z = p.K1z, p.K2z, p.K3z
+        k1x, k2x, k3x = p.K1x, p.K2x, p.K3x
+        p_x, p_z = feet[0::3], feet[2::3]
+        e_x, e_z = e[0::3], e[2::3]
+        s_x: list[float] = []
+        s_z: list[float] = []
+        f_m: list[float] = []
+        # Steps 4 (support_flags) and (5) (force_margin). Inputs are finite (step checks), so
+        # max/min and sign need no NaN cases; the comparisons keep numpy's choice between ±0.
+        for sdx, sdz, sf, ex in zip(support[0::2], support[1::2], self._sign_f, e_x, strict=True):
+            s_x.append(1.0 if (sdx > 0.0) - (sdx < 0.0) == sf else 0.0)
+            v = (sdz - b2) / b_span
+            v = (1.0 if v > 1.0 else v) if v >= 0.0 else 0.0
+            s_z.append(v)
+            m = r_sq - ex * ex
+            f_m.append(math.sqrt(m if m >= 0.0 else 0.0) * v)
+        # Step 5 (load_sum).
+        e_zsum = math.fsum(e_z)
+        # Step 7 (average_positions): each rung group's mean (group_means).
+        ave_x = self.group_means(p_x, s_x)
+        ave_z = self.group_means(p_z, s_z)
+        groups = self._leg_groups
+        # Eqs. (6)/(7) (z_command).
+        total = math.fsum([f for f, sz in zip(f_m, s_z, strict=True) if sz > 0.0])
+        # Every supporting leg at its error limit (total = 0): equal shares, as z_command.
+        equal = 1.0 / max(sum(sz > 0.0 for sz in s_z), 1) if total <= 0 else 0.0
+        d = self.body_distance_m
+        p_dx: list[float] = []
+        p_dz: list[float] = []
+        for sx, sz, fm, ex, ez, px, pz, pdx, pdz, g in zip(
+            s_x, s_z, f_m, e_x, e_z, p_x, p_z, p_d[0::3], p_d[2::3], groups, strict=True
+        ):
+            base = pdz + d_move
+            if sz > 0.0:
+                share = fm / total if total > 0 else equal
+                p_dz.append((share * e_zsum - ez) * k1z + base)
+            else:
+                p_dz.append(((0.0 - ez) * k2z + base) + (ave_z[g] - pz) * k3z)
+            # Eqs. (8)/(9) (x_command).
+            if sx > 0.0:
+                p_dx.append((d - px) * k1x + pdx)
+            else:
+                p_dx.append(((0.0 - ex) * k2x + pdx) + (ave_x[g] - px) * k3x)
+        return TickUpdate(
+            p_dx=p_dx,
+            p_dz=p_dz,
+            s_x=s_x,
+            s_z=s_z,
+            f_m=f_m,
+            e_zsum=e_zsum,
+            p_ave=[ave_x[0], ave_z[0], ave_x[1], ave_z[1]],
         )

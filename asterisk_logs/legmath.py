@@ -1,0 +1,151 @@
+"""One control tick of the leg kinematics on Python floats (the controllers' step path).
+
+A controller step works on one tick of six legs. numpy's per-call overhead (about 1 µs) makes
+the vectorised functions of :mod:`asterisk_logs.kinematics` cost more than the arithmetic, so
+:class:`TickKinematics` evaluates the same formulas with :mod:`math` on flat ``list``s, leg-major
+as ``array.ravel().tolist()`` gives them: joint angles and positions 18 values
+(leg 0 x y z, leg 1 ...), supporting directions 12 (leg 0 s_dx s_dz, ...). The
+vectorised functions are the reference: the tests hold these to them (they agree to the last
+bits of sin/cos/atan2/acos, where libm and numpy may round differently, and of the angle
+wrapping; lengths are written as sqrt(x² + y²), not hypot, so they round the same).
+
+Inputs must be finite (the controllers check it); ``math`` raises ``ValueError`` on inf.
+"""
+
+from __future__ import annotations
+
+import math
+from math import acos, atan2, cos, pi, sin, sqrt
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from asterisk_logs.kinematics import Kinematics
+
+__all__ = ["NORM_EPS", "ON_AXIS_M", "RANGE_TOL_RAD", "Flat", "TickKinematics", "all_finite"]
+
+#: One tick of a per-leg quantity, leg-major (module docstring).
+Flat = list[float]
+_TWO_PI = 2.0 * pi
+#: Tolerances shared with the vectorised functions (kinematics.py imports them from here).
+#: A target closer than this to the J1 axis keeps the reference q1 [m].
+ON_AXIS_M = 1e-9
+#: Joint-range tolerance of the IK's in_range flag: FK/IK round-off at a limit [rad].
+RANGE_TOL_RAD = 1e-12
+#: A side-view foot direction shorter than this has no supporting direction [1].
+NORM_EPS = 1e-12
+
+
+class TickKinematics:
+    """Forward and inverse kinematics of one tick (6 legs) on floats, for one Kinematics."""
+
+    __slots__ = ("_c3_den", "_c3_num", "_elbow", "_hi", "_l1", "_l2", "_l3", "_legs", "_lo")
+
+    def __init__(self, k: Kinematics) -> None:
+        self._legs = tuple(
+            zip(
+                k.phi.tolist(),
+                k.j1_y.tolist(),
+                k.j1_z.tolist(),
+                k.hook_sides.tolist(),
+                strict=True,
+            )
+        )
+        self._lo = tuple(k.q_min.tolist())
+        self._hi = tuple(k.q_max.tolist())
+        self._l1, self._l2, self._l3 = k.l1, k.l2, k.l3
+        self._elbow = k.elbow
+        self._c3_num = (k.l2 * k.l2, k.l3 * k.l3)
+        self._c3_den = 2.0 * k.l2 * k.l3
+
+    def forward(self, q: Flat) -> tuple[Flat, Flat]:
+        """Foot positions (18: x y z per leg) [m] and supporting directions (12: s_dx s_dz)."""
+        l1, l2, l3 = self._l1, self._l2, self._l3
+        feet: Flat = []
+        support: Flat = []
+        sin_, cos_, sqrt_, eps = sin, cos, sqrt, NORM_EPS  # locals in the hot loop
+        for (phi, j1_y, j1_z, side), q1, q2, q3 in zip(
+            self._legs, q[0::3], q[1::3], q[2::3], strict=True
+        ):
+            psi = phi + q1
+            sp, cp = sin_(psi), cos_(psi)
+            q23 = q2 + q3
+            s23, c23 = sin_(q23), cos_(q23)
+            a = l1 + l2 * cos_(q2) + l3 * c23
+            feet += (l2 * sin_(q2) + l3 * s23, j1_y + a * sp, j1_z + a * cp)
+            fx = -s23
+            fz = -c23 * cp
+            norm = sqrt_(fx * fx + fz * fz)
+            scale = side / (norm if norm > eps else 1.0)
+            support += (fz * scale, -fx * scale)
+        return feet, support
+
+    def feet(self, q: Flat) -> Flat:
+        """Foot positions (18) [m] only."""
+        l1, l2, l3 = self._l1, self._l2, self._l3
+        out: Flat = []
+        for (phi, j1_y, j1_z, _), q1, q2, q3 in zip(
+            self._legs, q[0::3], q[1::3], q[2::3], strict=True
+        ):
+            psi = phi + q1
+            q23 = q2 + q3
+            a = l1 + l2 * cos(q2) + l3 * cos(q23)
+            out += (l2 * sin(q2) + l3 * sin(q23), j1_y + a * sin(psi), j1_z + a * cos(psi))
+        return out
+
+    def inverse(self, targets: Flat, q1_ref: Flat) -> tuple[Flat, Flat]:
+        """Clamped joint angles (18) for foot targets (18), and per leg reachable (6: 1.0/0.0).
+
+        Branch choice, reach and range handling as ``Kinematics.inverse`` (its docstring).
+        """
+        l1, l2, l3 = self._l1, self._l2, self._l3
+        l2_sq, l3_sq = self._c3_num
+        den = self._c3_den
+        elbow = self._elbow
+        lo1, lo2, lo3 = self._lo
+        hi1, hi2, hi3 = self._hi
+        # Inside the range = within RANGE_TOL_RAD of it, as Kinematics.inverse.
+        tlo1, tlo2, tlo3 = (v - RANGE_TOL_RAD for v in self._lo)
+        thi1, thi2, thi3 = (v + RANGE_TOL_RAD for v in self._hi)
+        out: Flat = []
+        reachable: Flat = []
+        # Locals, not globals, in the hot loop.
+        half_turn, turn, quarter_turn, on_axis = pi, _TWO_PI, 0.5 * pi, ON_AXIS_M
+        sqrt_, atan2_, acos_ = sqrt, atan2, acos
+        # Wrapping to [-π, π) and clamping written out inline: this loop is a third of a step.
+        for (phi, j1_y, j1_z, _), px, py, pz, ref in zip(
+            self._legs, targets[0::3], targets[1::3], targets[2::3], q1_ref, strict=True
+        ):
+            dy = py - j1_y
+            dz = pz - j1_z
+            rho = sqrt_(dy * dy + dz * dz)
+            q1 = (atan2_(dy, dz) - phi + half_turn) % turn - half_turn
+            # The other branch q1 + π is nearer to ref iff q1 is more than π/2 from it.
+            if rho < on_axis:
+                q1, a = ref, rho - l1
+            elif abs((q1 - ref + half_turn) % turn - half_turn) > quarter_turn:
+                q1, a = (q1 + half_turn + half_turn) % turn - half_turn, -rho - l1
+            else:
+                a = rho - l1
+            c3 = (a * a + px * px - l2_sq - l3_sq) / den
+            in_reach = -1.0 <= c3 <= 1.0
+            if not in_reach:
+                c3 = -1.0 if c3 < -1.0 else 1.0
+            q3 = elbow * acos_(c3)
+            s3 = elbow * sqrt_(1.0 - c3 * c3)  # sin q3
+            q2 = (atan2_(px, a) - atan2_(l3 * s3, l2 + l3 * c3) + half_turn) % turn - half_turn
+            out += (
+                lo1 if q1 < lo1 else (hi1 if q1 > hi1 else q1),
+                lo2 if q2 < lo2 else (hi2 if q2 > hi2 else q2),
+                lo3 if q3 < lo3 else (hi3 if q3 > hi3 else q3),
+            )
+            reachable.append(
+                1.0
+                if in_reach and tlo1 <= q1 <= thi1 and tlo2 <= q2 <= thi2 and tlo3 <= q3 <= thi3
+                else 0.0
+            )
+        return out, reachable
+
+
+def all_finite(values: Flat) -> bool:
+    """True if every value is finite."""
+    return all(map(math.isfinite, values))
