@@ -68,6 +68,7 @@ class RobotModel:
     femur_m: float
     tibia_m: float
     hook_extension_m: float
+    link_masses_kg: tuple[float, ...]
     hook_sides: tuple[int, ...]
     elbow: int
     joint_min_rad: tuple[float, ...]
@@ -87,6 +88,15 @@ class RobotModel:
             _positive(_field(name), getattr(self, name))
         _nonnegative("leg.hook_extension", self.hook_extension_m)
         _length("body.mount_angles", self.mount_angles_rad, N_LEGS)
+        _length("leg.link_masses", self.link_masses_kg, N_JOINTS)
+        for m in self.link_masses_kg:
+            _nonnegative("leg.link_masses", m)
+        if N_LEGS * sum(self.link_masses_kg) >= self.mass_kg:
+            raise GeometryError(
+                f"six legs of leg.link_masses {list(self.link_masses_kg)} kg weigh "
+                f"{N_LEGS * sum(self.link_masses_kg):.2f} kg, not less than body.mass",
+                "make the link masses smaller than body.mass / 6 in all",
+            )
         _length("leg.hook_sides", self.hook_sides, N_LEGS)
         _length("joints.minimum", self.joint_min_rad, N_JOINTS)
         _length("joints.maximum", self.joint_max_rad, N_JOINTS)
@@ -121,6 +131,11 @@ class RobotModel:
         return 2.0 * (self.reach_m + self.hook_extension_m)
 
     @property
+    def body_mass_kg(self) -> float:
+        """Mass of the body without the legs [kg] (total minus six legs' link masses)."""
+        return self.mass_kg - N_LEGS * sum(self.link_masses_kg)
+
+    @property
     def weight_n(self) -> float:
         """Weight Mg [N]."""
         return self.mass_kg * GRAVITY_M_S2
@@ -144,6 +159,7 @@ _SPEC: dict[str, tuple[str, str, int | None]] = {
     "femur_m": ("leg", "femur", None),
     "tibia_m": ("leg", "tibia", None),
     "hook_extension_m": ("leg", "hook_extension", None),
+    "link_masses_kg": ("leg", "link_masses", N_JOINTS),
     "hook_sides": ("leg", "hook_sides", N_LEGS),
     "elbow": ("leg", "elbow", None),
     "joint_min_rad": ("joints", "minimum", N_JOINTS),

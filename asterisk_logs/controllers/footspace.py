@@ -37,7 +37,10 @@ def force_margin_eq5(s_z: FloatArray, e_x: FloatArray, r_sq: FloatArray | float)
 
 @dataclass(frozen=True, eq=False, slots=True)
 class Measurement:
-    """One tick's measured quantities (body frame, per leg (6,) component arrays) [m]."""
+    """One tick's measured quantities (body frame, per leg (6,) component arrays) [m].
+
+    ``e_x``, ``e_z``: the paper's position errors, commanded minus measured (p_d - p).
+    """
 
     p_x: FloatArray
     p_y: FloatArray
@@ -179,7 +182,8 @@ class FootSpaceController:
         # IV-C steps 2, 3, 5: foot positions, errors and supporting directions from the angles.
         feet, support = tk.forward(q_flat)
         p_d = self._p_d_flat
-        e = list(map(operator.sub, feet, p_d))
+        # The paper's error: commanded minus measured (eq. (11) writes it p_d - p).
+        e = list(map(operator.sub, p_d, feet))
         z_ref = self._z_ref + d_move
         # A fused (float) update of finite inputs is finite; an overridden one is checked.
         u = self.fused_update(feet, support, e, p_d, d_move) if self.fused else None

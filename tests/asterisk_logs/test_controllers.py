@@ -56,8 +56,8 @@ def _measurement(rng: np.random.Generator) -> Measurement:
         e_x=e[:, 0],
         e_z=e[:, 2],
         s_d=s_d,
-        p_dx=p[:, 0] - e[:, 0],
-        p_dz=p[:, 2] - e[:, 2],
+        p_dx=p[:, 0] + e[:, 0],
+        p_dz=p[:, 2] + e[:, 2],
     )
 
 

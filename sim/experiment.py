@@ -1,0 +1,222 @@
+"""Run a scenario on the simulated robot and summarise it (``asterisk sim``).
+
+The summary keeps what the paper reports (IV-D, IV-E) and what the simulator alone knows:
+the body's true rise, whether it fell, the true hook forces against the position-error force
+signal.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from asterisk_logs.controllers.base import Controller
+from asterisk_logs.geometry import N_LEGS, RobotModel
+from asterisk_logs.kinematics import FloatArray, kinematics
+from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
+from asterisk_logs.scenarios import Scenario
+from sim.backend import SimBackend, Truth
+from sim.mjcf import Scene
+from sim.servo import ServoModel
+
+__all__ = ["FallDetector", "SimRun", "TickLog", "simulate"]
+
+
+@dataclass
+class FallDetector:
+    """Ends a run when the robot has lost its hold (simulator truth).
+
+    Fallen: the body tilts more than ``max_tilt_deg``, or sinks more than ``max_sink_m`` below
+    where the scenario has taken it, or no hook has touched a rung for ``max_free_s``.
+    """
+
+    backend: SimBackend
+    scenario: Scenario
+    z0: float
+    max_tilt_deg: float = 30.0
+    max_sink_m: float = 0.08
+    max_free_s: float = 0.3
+    _free_ticks: int = 0
+    last_truth: Truth | None = None
+
+    def __call__(self, event: TickEvent) -> str | None:
+        truth = self.backend.truth()
+        self.last_truth = truth
+        commanded = -math.fsum(self.scenario.d_move[: event.tick + 1])
+        if math.degrees(truth.tilt_rad) > self.max_tilt_deg:
+            return f"fell: body tilted {math.degrees(truth.tilt_rad):.0f} deg"
+        if truth.body_pos[2] < self.z0 + commanded - self.max_sink_m:
+            sink = self.z0 + commanded - truth.body_pos[2]
+            return f"fell: body {sink * 1e3:.0f} mm below its commanded height"
+        self._free_ticks = 0 if np.any(truth.hook_rung >= 0) else self._free_ticks + 1
+        if self._free_ticks * self.backend.period_ns * 1e-9 > self.max_free_s:
+            return "fell: no hook on a rung"
+        return None
+
+
+@dataclass
+class TickLog:
+    """Per-tick arrays collected for the summary (ticks first)."""
+
+    events: list[TickEvent] = field(default_factory=list)
+
+    def __call__(self, event: TickEvent) -> str | None:
+        self.events.append(event)
+        return None
+
+
+@dataclass(frozen=True)
+class SimRun:
+    """A finished simulation: its outcome, the per-tick log and the summary."""
+
+    scene: Scene
+    scenario: Scenario
+    controller: Controller
+    outcome: RunOutcome
+    log: TickLog
+    truth: list[Truth]
+    summary: dict[str, Any]
+
+
+def simulate(
+    model: RobotModel,
+    controller: Controller,
+    scenario: Scenario,
+    *,
+    realistic: bool = False,
+    observers: Sequence[Observer] = (),
+) -> SimRun:
+    """Run ``scenario`` with ``controller`` on the simulated robot and summarise it."""
+    scene = Scene(model, ServoModel(model.stall_torque_nm, realistic=realistic))
+    backend = SimBackend(scene)
+    z0 = float(backend.truth().body_pos[2])
+    fall = FallDetector(backend, scenario, z0)
+    log = TickLog()
+    truths: list[Truth] = []
+
+    def keep_truth(event: TickEvent) -> str | None:
+        assert fall.last_truth is not None
+        truths.append(fall.last_truth)
+        return None
+
+    outcome = run(backend, controller, scenario, [fall, keep_truth, log, *observers])
+    summary = summarise(scene, scenario, controller, outcome, log, truths, z0)
+    return SimRun(scene, scenario, controller, outcome, log, truths, summary)
+
+
+def _legs(mask: FloatArray) -> list[int]:
+    return [int(i) for i in np.flatnonzero(mask)]
+
+
+def summarise(  # noqa: PLR0913, PLR0917 (one record of a run)
+    scene: Scene,
+    scenario: Scenario,
+    controller: Controller,
+    outcome: RunOutcome,
+    log: TickLog,
+    truths: list[Truth],
+    z0: float,
+) -> dict[str, Any]:
+    """The ``asterisk sim --json`` summary (units in the key names)."""
+    states = [e.state for e in log.events if e.state is not None]
+    E = np.array([s.E for s in states])
+    e_z = np.array([s.e[:, 2] for s in states])
+    s_z = np.array([s.s_z for s in states])
+    effort = np.array([e.reading.effort for e in log.events])
+    stall = scene.servo.stall_torque_nm
+    fell = outcome.stop_reason is not None and outcome.stop_reason.startswith("fell")
+    period_s = scenario.period_ns * 1e-9
+    sim_s = outcome.ticks * period_s
+    last = len(states) - 1
+    start = min(scenario.lift_start, last)
+    end = min(max(scenario.lift_end - 1, 0), last)
+    still_end = min(scenario.lift_start, len(states)) - 1
+    proxy = force_proxy(scene.model, log, truths, scene.servo.kp, stall)
+    return {
+        "scenario": scenario.name,
+        "controller": controller.name,
+        "servo": "realistic" if scene.servo.realistic else "ideal",
+        "fell": fell,
+        "fell_at_s": outcome.stop_tick * period_s if fell and outcome.stop_tick is not None else None,
+        "stop_reason": outcome.stop_reason,
+        "ticks": outcome.ticks,
+        "sim_time_s": sim_s,
+        "rise_m": float(truths[-1].body_pos[2] - z0),
+        "commanded_rise_m": -math.fsum(scenario.d_move[: outcome.ticks]),
+        "peak_E_mm": (E.max(axis=0) * 1e3).round(2).tolist(),
+        "peak_ez_mm": (np.abs(e_z).max(axis=0) * 1e3).round(2).tolist(),
+        "E_end_of_still_mm": (E[still_end] * 1e3).round(2).tolist() if still_end >= 0 else None,
+        "sz_active_start": _legs(s_z[start] > 0),
+        "sz_active_end": _legs(s_z[end] > 0),
+        "peak_torque_Nm": round(float(np.abs(effort).max()), 3),
+        "saturated_fraction": round(float(np.mean(np.abs(effort).max(axis=(1, 2)) >= 0.98 * stall)), 4),
+        "hooks_end": truths[-1].hook_rung.tolist(),
+        "force_proxy": proxy,
+        "wall_s": round(outcome.wall_s, 3),
+        "rtf": round(sim_s / outcome.wall_s, 1) if outcome.wall_s > 0 else None,
+    }
+
+
+def force_proxy(
+    model: RobotModel, log: TickLog, truths: list[Truth], kp: float, stall: float
+) -> dict[str, Any]:
+    """How well the position-error force signal tracks the true hook forces, per leg.
+
+    ``jacobian``: the foot force a real robot can compute from its servo position errors:
+    joint torque kp·(q_goal - q) (saturated at the stall torque), through the leg Jacobian,
+    f = -J^-T τ, against the true force (body frame) over the ticks the hook touches a rung:
+    RMS error [N] and R² per leg. ``ez_r2``: R² of the paper's scalar signal, the foot error e_z,
+    as a linear predictor of the true vertical force.
+    """
+    k = kinematics(model)
+    events = log.events
+    n = min(len(events), len(truths))
+    if n < 3:
+        return {"jacobian_rms_N": None, "jacobian_r2": None, "ez_r2": None}
+    q = np.array([e.reading.q for e in events[1:n]])
+    goal = np.array([e.q_cmd for e in events[: n - 1]])  # the goal in force while q was reached
+    tau = np.clip(kp * (goal - q), -stall, stall)
+    jac = k.jacobian(q)  # (t, 6, 3, 3)
+    f_est = -np.linalg.solve(np.swapaxes(jac, -1, -2), tau[..., None])[..., 0]
+    rot = np.array([_quat_to_mat(t.body_quat) for t in truths[1:n]])
+    f_true = np.einsum("tji,tlj->tli", rot, np.array([t.foot_force for t in truths[1:n]]))
+    touching = np.array([t.hook_rung >= 0 for t in truths[1:n]])
+    e_z = np.array([e.state.e[:, 2] if e.state is not None else np.zeros(6) for e in events[1:n]])
+    rms: list[float | None] = []
+    r2: list[float | None] = []
+    ez_r2: list[float | None] = []
+    for leg in range(N_LEGS):
+        on = touching[:, leg]
+        if on.sum() < 3:
+            rms.append(None)
+            r2.append(None)
+            ez_r2.append(None)
+            continue
+        err = f_est[on, leg] - f_true[on, leg]
+        rms.append(round(float(np.sqrt(np.mean(np.sum(err * err, axis=-1)))), 3))
+        var = np.sum((f_true[on, leg] - f_true[on, leg].mean(axis=0)) ** 2)
+        r2.append(round(float(1.0 - np.sum(err * err) / var), 3) if var > 0 else None)
+        ez_r2.append(_r2_linear(e_z[on, leg], f_true[on, leg, 2]))
+    return {"jacobian_rms_N": rms, "jacobian_r2": r2, "ez_r2": ez_r2}
+
+
+def _r2_linear(x: FloatArray, y: FloatArray) -> float | None:
+    if np.ptp(x) == 0 or np.ptp(y) == 0:
+        return None
+    c = np.corrcoef(x, y)[0, 1]
+    return round(float(c * c), 3)
+
+
+def _quat_to_mat(q: FloatArray) -> FloatArray:
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
