@@ -61,7 +61,7 @@ class SimBackend:
         self._hook_leg = np.full(m.ngeom, -1)
         self._rung_of = np.full(m.ngeom, -1)
         for i in range(N_LEGS):
-            for part in ("base", "near", "far"):
+            for part in ("base", "near", "far", "near_tip", "far_tip"):
                 self._hook_leg[m.geom(f"leg{i}/hook_{part}").id] = i
         for k in range(scene.n_rungs):
             self._rung_of[m.geom(f"rung{k}").id] = k
@@ -114,6 +114,15 @@ class SimBackend:
             for _ in range(self.scene.substeps):
                 mujoco.mj_step(m, d)
         self._t_ns += self.period_ns
+
+    def settle(self, seconds: float) -> None:
+        """Hold the current goals for ``seconds`` (whole periods), then restart the clock at 0.
+
+        Used before a run, so that it starts from a robot hanging still in its hooks.
+        """
+        for _ in range(round(seconds / (self.period_ns * 1e-9))):
+            self.wait_period()
+        self._t_ns = 0
 
     def close(self) -> None:
         """Nothing to release (the simulation keeps its state for inspection)."""

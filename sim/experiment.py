@@ -23,7 +23,10 @@ from sim.backend import SimBackend, Truth
 from sim.mjcf import Scene
 from sim.servo import ServoModel
 
-__all__ = ["FallDetector", "SimRun", "TickLog", "simulate"]
+__all__ = ["SETTLE_S", "FallDetector", "SimRun", "TickLog", "simulate"]
+
+#: Time the robot hangs with the servos holding the start posture before a run [s].
+SETTLE_S = 1.0
 
 
 @dataclass
@@ -31,11 +34,11 @@ class FallDetector:
     """Ends a run when the robot has lost its hold (simulator truth).
 
     Fallen: the body tilts more than ``max_tilt_deg``, or sinks more than ``max_sink_m`` below
-    where the scenario has taken it, or no hook has touched a rung for ``max_free_s``.
+    its start, or no hook has touched a rung for ``max_free_s``. (A body that does not rise as
+    commanded has not fallen: the summary's rise_m shows it.)
     """
 
     backend: SimBackend
-    scenario: Scenario
     z0: float
     max_tilt_deg: float = 30.0
     max_sink_m: float = 0.08
@@ -46,12 +49,10 @@ class FallDetector:
     def __call__(self, event: TickEvent) -> str | None:
         truth = self.backend.truth()
         self.last_truth = truth
-        commanded = -math.fsum(self.scenario.d_move[: event.tick + 1])
         if math.degrees(truth.tilt_rad) > self.max_tilt_deg:
             return f"fell: body tilted {math.degrees(truth.tilt_rad):.0f} deg"
-        if truth.body_pos[2] < self.z0 + commanded - self.max_sink_m:
-            sink = self.z0 + commanded - truth.body_pos[2]
-            return f"fell: body {sink * 1e3:.0f} mm below its commanded height"
+        if truth.body_pos[2] < self.z0 - self.max_sink_m:
+            return f"fell: body {(self.z0 - truth.body_pos[2]) * 1e3:.0f} mm below its start"
         self._free_ticks = 0 if np.any(truth.hook_rung >= 0) else self._free_ticks + 1
         if self._free_ticks * self.backend.period_ns * 1e-9 > self.max_free_s:
             return "fell: no hook on a rung"
@@ -88,13 +89,19 @@ def simulate(
     scenario: Scenario,
     *,
     realistic: bool = False,
+    settle_s: float = SETTLE_S,
     observers: Sequence[Observer] = (),
 ) -> SimRun:
-    """Run ``scenario`` with ``controller`` on the simulated robot and summarise it."""
+    """Run ``scenario`` with ``controller`` on the simulated robot and summarise it.
+
+    The robot first hangs for ``settle_s`` with the servos holding the start posture (the
+    controller off), as a real experiment starts from a robot already hanging still.
+    """
     scene = Scene(model, ServoModel(model.stall_torque_nm, realistic=realistic))
     backend = SimBackend(scene)
+    backend.settle(settle_s)
     z0 = float(backend.truth().body_pos[2])
-    fall = FallDetector(backend, scenario, z0)
+    fall = FallDetector(backend, z0)
     log = TickLog()
     truths: list[Truth] = []
 
@@ -112,7 +119,7 @@ def _legs(mask: FloatArray) -> list[int]:
     return [int(i) for i in np.flatnonzero(mask)]
 
 
-def summarise(  # noqa: PLR0913, PLR0917 (one record of a run)
+def summarise(  # noqa: PLR0917 (one record of a run)
     scene: Scene,
     scenario: Scenario,
     controller: Controller,
@@ -127,6 +134,7 @@ def summarise(  # noqa: PLR0913, PLR0917 (one record of a run)
     e_z = np.array([s.e[:, 2] for s in states])
     s_z = np.array([s.s_z for s in states])
     effort = np.array([e.reading.effort for e in log.events])
+    peak_per_tick = np.abs(effort).max(axis=(1, 2))
     stall = scene.servo.stall_torque_nm
     fell = outcome.stop_reason is not None and outcome.stop_reason.startswith("fell")
     period_s = scenario.period_ns * 1e-9
@@ -141,7 +149,9 @@ def summarise(  # noqa: PLR0913, PLR0917 (one record of a run)
         "controller": controller.name,
         "servo": "realistic" if scene.servo.realistic else "ideal",
         "fell": fell,
-        "fell_at_s": outcome.stop_tick * period_s if fell and outcome.stop_tick is not None else None,
+        "fell_at_s": (
+            outcome.stop_tick * period_s if fell and outcome.stop_tick is not None else None
+        ),
         "stop_reason": outcome.stop_reason,
         "ticks": outcome.ticks,
         "sim_time_s": sim_s,
@@ -153,7 +163,7 @@ def summarise(  # noqa: PLR0913, PLR0917 (one record of a run)
         "sz_active_start": _legs(s_z[start] > 0),
         "sz_active_end": _legs(s_z[end] > 0),
         "peak_torque_Nm": round(float(np.abs(effort).max()), 3),
-        "saturated_fraction": round(float(np.mean(np.abs(effort).max(axis=(1, 2)) >= 0.98 * stall)), 4),
+        "saturated_fraction": round(float(np.mean(peak_per_tick >= 0.98 * stall)), 4),
         "hooks_end": truths[-1].hook_rung.tolist(),
         "force_proxy": proxy,
         "wall_s": round(outcome.wall_s, 3),

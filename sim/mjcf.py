@@ -5,11 +5,12 @@ at (0, 0, ``base_height``) with its frame aligned to the world. Leg i: body ``le
 turned by φ_i about -x so that its z axis is u(φ_i); hinges ``leg{i}/j1`` about -x, ``j2`` and
 ``j3`` about the leg's y axis; the hook centre is the site ``leg{i}/foot``, ``tibia`` beyond J3.
 
-The U-hook is three capsules parallel to the rungs around the hook centre: the base on the
-hook's closed side (the supporting direction of paper IV-B) and two prongs along the tibia,
-so the rung can leave only through the open side. Only hook-rung pairs collide (contype 1 on
-hooks, conaffinity 1 on rungs; everything else 0). Settings from FACTS.md (prototype): implicitfast,
-elliptic cones, condim 3, friction 0.5, solref 2 x timestep, armature and damping of the servo.
+The U-hook is five capsules parallel to the rungs around the hook centre: the base on the
+hook's closed side (the supporting direction of paper IV-B) and two prongs along the tibia, each
+of a root beside the rung and a tip past it, so the rung can leave only through the open side.
+Only hook-rung pairs collide (contype 1 on hooks, conaffinity 1 on rungs; everything else 0).
+Settings from FACTS.md (prototype): implicitfast, elliptic cones, condim 3, friction 0.5,
+solref 2 x timestep, armature and damping of the servo.
 """
 
 from __future__ import annotations
@@ -34,12 +35,15 @@ class HookShape:
     """The U-hook's capsules (estimates: the paper shows the hook only in photos).
 
     ``rod_radius_m`` 3 mm; ``gap_m`` clearance between the rung and each capsule, 0.5 mm;
-    ``half_width_m`` half the hook's width along the rung, 12 mm.
+    ``half_width_m`` half the hook's width along the rung, 12 mm. ``depth``: how far the prongs
+    reach past the rung centre towards the open side, in units of the base's distance (1: the
+    rung must travel two rod distances to leave; a shallower U lets a rotating hook lose its rung).
     """
 
     rod_radius_m: float = 0.003
     gap_m: float = 0.0005
     half_width_m: float = 0.012
+    depth: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -87,7 +91,8 @@ class Scene:
 
     def start_posture(self) -> FloatArray:
         """Joint angles (6, 3) at the start of the lift: hooks at the rung centres."""
-        return lift_postures(self.model, 2).q[0]
+        q: FloatArray = lift_postures(self.model, 2).q[0]
+        return q
 
 
 def hook_closed_sides(model: RobotModel, q: FloatArray) -> FloatArray:
@@ -163,8 +168,9 @@ def to_mjcf(scene: Scene) -> str:
 
 
 def _inertial(mass: float, pos: tuple[float, float, float], radius: float) -> str:
-    i = max(mass, 1e-6) * radius * radius
-    return f'<inertial pos="{_vec(*pos)}" mass="{_f(max(mass, 1e-6))}" diaginertia="{_vec(i, i, i)}"/>'
+    m = max(mass, 1e-6)
+    i = m * radius * radius
+    return f'<inertial pos="{_vec(*pos)}" mass="{_f(m)}" diaginertia="{_vec(i, i, i)}"/>'
 
 
 def _robot(scene: Scene, sides: FloatArray, reach: float) -> list[str]:
@@ -196,7 +202,8 @@ def _robot(scene: Scene, sides: FloatArray, reach: float) -> list[str]:
             pad = ind + "  " * (k + 1)
             name = ("coxa", "femur", "tibia")[k]
             if k:
-                out.append(f'{pad[:-2]}<body name="leg{i}/{name}" pos="{_vec(0, 0, links[k - 1])}">')
+                at = _vec(0, 0, links[k - 1])
+                out.append(f'{pad[:-2]}<body name="leg{i}/{name}" pos="{at}">')
             axis = "-1 0 0" if k == 0 else "0 1 0"
             out.append(
                 f'{pad}<joint name="leg{i}/j{k + 1}" type="hinge" axis="{axis}" '
@@ -212,10 +219,13 @@ def _robot(scene: Scene, sides: FloatArray, reach: float) -> list[str]:
         pad = ind + "  " * 3
         l3 = m.tibia_m
         base_x = float(sides[i]) * reach
+        tip_x = -float(sides[i]) * reach * hook.depth
         for part, (x, z) in (
             ("base", (base_x, l3)),
             ("near", (0.0, l3 - reach)),
             ("far", (0.0, l3 + reach)),
+            ("near_tip", (tip_x, l3 - reach)),
+            ("far_tip", (tip_x, l3 + reach)),
         ):
             out.append(
                 f'{pad}<geom name="leg{i}/hook_{part}" type="capsule" '

@@ -29,6 +29,8 @@ from asterisk_logs.legmath import Flat
 __all__ = ["ForceDistributionController", "ProposedParams"]
 
 _PAPER = "paper IV-D"
+#: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
+X_FALLBACK_TIE = 0.05
 #: The step methods :meth:`ForceDistributionController.fused_update` transcribes: overriding
 #: any of them makes the controller use them (numpy) instead.
 STEP_METHODS = (
@@ -62,11 +64,22 @@ class ProposedParams(ControllerParams):
         "vertical load keeps >= 30 deg from the edge of the 180 deg range (Fig. 5/6)",
     )
     b2: float = param(
-        0.0,
+        -0.2,
         "1",
-        "chosen: s_z = 0 once the supporting direction points down, where the hook cannot push "
-        "up at all; with the calibrated geometry this reproduces IV-D (legs 1-5 at the start, "
-        "2 and 4 dropping out and 0 joining mid-lift)",
+        "chosen: a hook still carries the rung force of eqs. (1)-(4) (20-73 deg from vertical) "
+        "while its supporting direction is up to 20 deg below horizontal (s_dz >= -0.35); "
+        "-0.2 keeps 9 deg of that margin and with the calibrated geometry reproduces IV-D: legs "
+        "1-5 support at the start, 2 and 4 drop out and 0 joins 42-47 % into the lift (paper: "
+        "5-7 s), 1, 3, 5 support throughout. b2 = 0 drops 3 early and 1, 5 late "
+        "(docs/simulation.md)",
+    )
+    x_fallback: float = param(
+        1.0,
+        "1",
+        "ours, not in the paper: 1 = a rung group in which no leg passes the s_x sign test gets "
+        "s_x = 1 on its best-aligned leg(s) (s_dx within 0.05 of the best), so eq. (9) has a "
+        "p_ave_x and the group an x anchor (III-D.2: the upper two legs carry F1); 0 = the rule "
+        "as printed",
     )
 
     def __post_init__(self) -> None:
@@ -75,6 +88,8 @@ class ProposedParams(ControllerParams):
             raise ParameterError(f"b1 = {self.b1} is not above b2 = {self.b2}", "make b1 > b2")
         if not self.r > 0:
             raise ParameterError(f"r = {self.r} m", "give r > 0 (paper: 0.020 m)")
+        if self.x_fallback not in (0.0, 1.0):
+            raise ParameterError(f"x_fallback = {self.x_fallback}", "give 1 (on) or 0 (off)")
 
 
 class _Constants:
@@ -129,6 +144,7 @@ class ForceDistributionController(FootSpaceController):
             getattr(cls, n) is getattr(ForceDistributionController, n) for n in STEP_METHODS
         )
         self._sign_f = [(f > 0.0) - (f < 0.0) for f in self.f_x_leg.tolist()]
+        self._group_index = [np.array(legs) for legs in self._group_legs]
         self._leg_groups = self._leg_group.tolist()
 
     def _constants(self) -> _Constants:
@@ -145,6 +161,16 @@ class ForceDistributionController(FootSpaceController):
         """
         c = self._constants()
         s_x = (np.sign(s_d[..., 0]) == np.sign(self.f_x_leg)).astype(np.float64)
+        if self.p.x_fallback:
+            # A group with no x-supporting leg: its best-aligned legs support x (x_fallback).
+            score = s_d[..., 0] * np.sign(self.f_x_leg)
+            for legs in self._group_index:
+                group = s_x[..., legs]
+                best = score[..., legs].max(axis=-1, keepdims=True)
+                pick = (score[..., legs] >= best - X_FALLBACK_TIE) & ~group.any(
+                    axis=-1, keepdims=True
+                )
+                s_x[..., legs] = np.where(pick, 1.0, group)
         s_z = s_d[..., 1] - c.b2
         s_z /= c.b_span
         np.maximum(s_z, c.zero, out=s_z)  # clip to [0, 1]
@@ -268,6 +294,15 @@ class ForceDistributionController(FootSpaceController):
             s_z.append(v)
             m = r_sq - ex * ex
             f_m.append(math.sqrt(m if m >= 0.0 else 0.0) * v)
+        if p.x_fallback:
+            sdx_all = support[0::2]
+            for legs in self._group_legs:
+                if not any(s_x[i] for i in legs):
+                    scores = [sdx_all[i] * self._sign_f[i] for i in legs]
+                    best = max(scores)
+                    for i, sc in zip(legs, scores, strict=True):
+                        if sc >= best - X_FALLBACK_TIE:
+                            s_x[i] = 1.0
         # Step 5 (load_sum).
         e_zsum = math.fsum(e_z)
         # Step 7 (average_positions): each rung group's mean (group_means).

@@ -55,7 +55,9 @@ class ControllerState:
     """What a controller computed on one tick (SI units, body frame, legs 0–5).
 
     Per leg: ``p`` measured foot positions (6, 3) [m]; ``p_d`` commanded foot positions for the
-    next sample (6, 3) [m]; ``e`` = p_d - p of this sample, commanded minus measured (paper eq. (11): a hanging foot pushed up by its rung has e_z < 0) (6, 3) [m]; ``E`` = √(e_x² + e_z²)
+    next sample (6, 3) [m]; ``e`` = p_d - p of this sample,
+    commanded minus measured (paper eq. (11); a foot pushed up by its rung has e_z < 0) (6, 3)
+    [m]; ``E`` = √(e_x² + e_z²)
     (6,) [m]; ``s_d`` supporting directions (6, 2) as (x, z); ``s_x``, ``s_z`` support flags
     (6,) [1]; ``f_m`` force margins (6,) [m, position-error units of eq. (5)]; ``q_cmd`` joint
     commands (6, 3) [rad]; ``reachable`` (6,) the command reached p_d without clamping.
