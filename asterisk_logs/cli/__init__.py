@@ -7,7 +7,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from asterisk_logs import __version__
-from asterisk_logs.cli import analyze, calibrate, controllers
+from asterisk_logs.cli import analyze, calibrate, controllers, sim
 from asterisk_logs.errors import AsteriskError
 
 __all__ = ["main"]
@@ -17,6 +17,7 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "analyze": analyze.register,
     "calibrate": calibrate.register,
     "controllers": controllers.register,
+    "sim": sim.register,
 }
 
 

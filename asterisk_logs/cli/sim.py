@@ -1,0 +1,98 @@
+"""``asterisk sim``: run a scenario on the MuJoCo model of ASTERISK and print a summary."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from asterisk_logs.cli.common import (
+    add_geometry_option,
+    model_from_args,
+    print_json,
+    table,
+    verb_parser,
+)
+from asterisk_logs.controllers import make_controller, parse_overrides
+from asterisk_logs.errors import ParameterError
+from asterisk_logs.scenarios import SCENARIOS, make_scenario
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``sim`` verb."""
+    p = verb_parser(
+        sub,
+        "sim",
+        "simulate a scenario (hold, paper-lift) with a controller and summarise it",
+        "asterisk sim paper-lift --controller proposed --set K1z=0.2 --json",
+    )
+    p.add_argument("scenario", choices=SCENARIOS, help="what the robot does")
+    p.add_argument(
+        "--controller",
+        default="proposed",
+        help="proposed (default), previous, package.module:Class or path/file.py:Class",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a controller parameter (SI units), repeatable",
+    )
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="length [s] (hold: 5; paper-lift: all of it)"
+    )
+    p.add_argument("--l", type=float, metavar="MM", help="rung spacing [mm] (default 300)")
+    p.add_argument(
+        "--realistic",
+        action="store_true",
+        help="servo dead band, 0.29 deg encoder counts and gear friction",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_geometry_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``asterisk sim``."""
+    from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only for this verb)
+
+    model = model_from_args(args)
+    if args.l is not None:
+        if not 100.0 <= args.l <= 600.0:
+            raise ParameterError(f"--l {args.l} mm", "give a rung spacing of 100..600 mm")
+        model = model.with_ladder(rung_spacing_m=args.l / 1000.0)
+    controller = make_controller(args.controller, model, parse_overrides(args.set))
+    if args.duration is not None and not args.duration > 0:
+        raise ParameterError(f"--duration {args.duration}", "give a positive number of seconds")
+    scenario = make_scenario(
+        args.scenario, controller, model.ladder.rung_spacing_m, duration_s=args.duration
+    )
+    result = simulate(model, controller, scenario, realistic=args.realistic)
+    summary = result.summary
+    if args.json:
+        print_json(summary)
+    else:
+        print(_text(summary))
+    return 0
+
+
+def _text(s: dict[str, Any]) -> str:
+    head = (
+        f"{s['scenario']} with {s['controller']} ({s['servo']} servos): "
+        + (f"FELL at {s['fell_at_s']:.2f} s ({s['stop_reason']})" if s["fell"] else "held")
+        + f", rose {s['rise_m'] * 1e3:.1f} mm of {s['commanded_rise_m'] * 1e3:.1f} mm commanded"
+    )
+    rows = [
+        [f"leg {i}", s["peak_E_mm"][i], s["peak_ez_mm"][i], s["hooks_end"][i]] for i in range(6)
+    ]
+    legs = table(["", "peak E [mm]", "peak |e_z| [mm]", "rung at end"], rows)
+    tail = (
+        f"s_z > 0 at the lift start: legs {s['sz_active_start']}; at its end: "
+        f"legs {s['sz_active_end']}\n"
+        f"peak servo torque {s['peak_torque_Nm']:.2f} N·m, saturated "
+        f"{s['saturated_fraction'] * 100:.1f} % of ticks; "
+        f"{s['sim_time_s']:.1f} s simulated in {s['wall_s']:.2f} s ({s['rtf']}x real time)"
+    )
+    return f"{head}\n{legs}\n{tail}"

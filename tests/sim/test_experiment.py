@@ -1,0 +1,125 @@
+"""Scenarios on the simulated robot: the paper's lift with both controllers, falls, over-reach."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from asterisk_logs.cli import main
+from asterisk_logs.controllers import ForceDistributionController, make_controller
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.kinematics import kinematics
+from asterisk_logs.scenarios import Scenario, hold, make_scenario
+from sim.experiment import SimRun, simulate
+
+SUMMARY_KEYS = {
+    "fell",
+    "rise_m",
+    "peak_E_mm",
+    "peak_ez_mm",
+    "sz_active_start",
+    "sz_active_end",
+    "peak_torque_Nm",
+    "rtf",
+}
+
+
+@pytest.fixture(scope="module")
+def lifts(model: RobotModel) -> dict[str, SimRun]:
+    out = {}
+    for name in ("proposed", "previous"):
+        ctl = make_controller(name, model)
+        out[name] = simulate(model, ctl, make_scenario("paper-lift", ctl, 0.3))
+    return out
+
+
+@pytest.mark.parametrize("name", ["proposed", "previous"])
+def test_both_controllers_lift_one_rung_without_falling(
+    lifts: dict[str, SimRun], name: str
+) -> None:
+    s = lifts[name].summary
+    assert set(s) >= SUMMARY_KEYS
+    assert s["fell"] is False and s["stop_reason"] is None
+    assert s["rise_m"] == pytest.approx(0.3, abs=0.015)
+    # every hook ends on its rung: upper legs 1, 5 on the upper rung, 3 on the lower one
+    hooks = s["hooks_end"]
+    assert hooks[1] == hooks[5] == 2 and hooks[3] == 1
+
+
+def test_the_paper_s_support_pattern(lifts: dict[str, SimRun]) -> None:
+    """IV-D: legs 1-5 carry z at the start; 2 and 4 drop out; 1, 3, 5 carry it at the end."""
+    s = lifts["proposed"].summary
+    assert s["sz_active_start"] == [1, 2, 3, 4, 5]
+    assert {1, 3, 5} <= set(s["sz_active_end"]) and not {2, 4} & set(s["sz_active_end"])
+    # E3 is the largest after the still phase (only leg 3 supports f_x2)
+    e_still = s["E_end_of_still_mm"]
+    assert int(np.argmax(e_still)) == 3
+
+
+def test_the_proposed_method_spreads_the_load_better_than_the_previous(
+    lifts: dict[str, SimRun],
+) -> None:
+    """Paper IV-E: peak E about 20 mm (proposed) against 45 mm (previous)."""
+    assert max(lifts["proposed"].summary["peak_E_mm"]) < max(lifts["previous"].summary["peak_E_mm"])
+
+
+def test_previous_method_supports_on_legs_1_3_5(lifts: dict[str, SimRun]) -> None:
+    s = lifts["previous"].summary
+    assert s["sz_active_start"] == s["sz_active_end"] == [1, 3, 5]
+
+
+def test_a_lost_hold_ends_with_fell_and_the_time(model: RobotModel) -> None:
+    class LetGo(ForceDistributionController):
+        def x_command(self, m, s_x, p_ave_x):  # type: ignore[no-untyped-def]
+            return m.p_dx - 0.01  # pull every hook off its rung
+
+    run = simulate(model, LetGo(model), hold(3.0))
+    s = run.summary
+    assert s["fell"] is True and s["stop_reason"].startswith("fell")
+    assert 0 < s["fell_at_s"] < 3.0 and s["ticks"] < 170
+
+
+def test_out_of_reach_targets_are_clamped_and_flagged(model: RobotModel) -> None:
+    """Asked to rise two rung spacings, the legs run out of reach: clamped, flagged, in range."""
+    ctl = make_controller("proposed", model)
+    scenario = Scenario("overreach", (0.0,) * 10 + (-0.002,) * 300, 10, 310)
+    run = simulate(model, ctl, scenario)
+    states = [e.state for e in run.log.events if e.state is not None]
+    assert any(not s.reachable.all() for s in states)
+    k = kinematics(model)
+    q_cmd = np.array([e.q_cmd for e in run.log.events])
+    assert np.all((q_cmd >= k.q_min) & (q_cmd <= k.q_max))
+
+
+def test_runs_are_deterministic(model: RobotModel) -> None:
+    a, b = (simulate(model, make_controller("proposed", model), hold(1.0)) for _ in range(2))
+    assert all(
+        x.state.identical(y.state)  # type: ignore[union-attr]
+        for x, y in zip(a.log.events, b.log.events, strict=True)
+    )
+    assert a.truth[-1].body_pos.tobytes() == b.truth[-1].body_pos.tobytes()
+
+
+def test_cli_sim_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "hold", "--duration", "0.5", "--controller", "previous", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert set(s) >= SUMMARY_KEYS and s["controller"] == "previous" and s["ticks"] == 28
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["sim", "hold", "--set", "K9=1"], "unknown parameter"),
+        (["sim", "hold", "--controller", "nope"], "nope"),
+        (["sim", "hold", "--duration", "-1"], "duration"),
+        (["sim", "paper-lift", "--l", "5"], "rung spacing"),
+    ],
+)
+def test_cli_sim_bad_input(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
