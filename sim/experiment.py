@@ -27,6 +27,8 @@ __all__ = ["SETTLE_S", "FallDetector", "SimRun", "TickLog", "simulate"]
 
 #: Time the robot hangs with the servos holding the start posture before a run [s].
 SETTLE_S = 1.0
+#: Smallest singular value of a leg Jacobian [m/rad] below which the force proxy is not scored.
+SINGULAR_M = 0.02
 
 
 @dataclass
@@ -143,7 +145,7 @@ def summarise(  # noqa: PLR0917 (one record of a run)
     start = min(scenario.lift_start, last)
     end = min(max(scenario.lift_end - 1, 0), last)
     still_end = min(scenario.lift_start, len(states)) - 1
-    proxy = force_proxy(scene.model, log, truths, scene.servo.kp, stall)
+    proxy = force_proxy(scene.model, log, truths, scene.servo)
     return {
         "scenario": scenario.name,
         "controller": controller.name,
@@ -172,13 +174,15 @@ def summarise(  # noqa: PLR0917 (one record of a run)
 
 
 def force_proxy(
-    model: RobotModel, log: TickLog, truths: list[Truth], kp: float, stall: float
+    model: RobotModel, log: TickLog, truths: list[Truth], servo: ServoModel
 ) -> dict[str, Any]:
     """How well the position-error force signal tracks the true hook forces, per leg.
 
-    ``jacobian``: the foot force a real robot can compute from its servo position errors:
-    joint torque kp·(q_goal - q) (saturated at the stall torque), through the leg Jacobian,
-    f = -J^-T τ, against the true force (body frame) over the ticks the hook touches a rung:
+    ``jacobian``: the foot force a real robot can compute from its servo position errors: the
+    servo's torque law (ideal: kp·(q_goal - q) saturated at the stall torque; realistic: dead
+    band and punch on the encoder counts) through the leg Jacobian, f = -J^-T τ, against the
+    true force (body frame), over the ticks the hook touches a rung and the leg is not within
+    ``SINGULAR_M`` of a singular posture (J^-T amplifies errors there; the count is reported):
     RMS error [N] and R² per leg. ``ez_r2``: R² of the paper's scalar signal, the foot error e_z,
     as a linear predictor of the true vertical force.
     """
@@ -186,12 +190,19 @@ def force_proxy(
     events = log.events
     n = min(len(events), len(truths))
     if n < 3:
-        return {"jacobian_rms_N": None, "jacobian_r2": None, "ez_r2": None}
+        return {"jacobian_rms_N": None, "jacobian_r2": None, "ez_r2": None, "singular_ticks": None}
     q = np.array([e.reading.q for e in events[1:n]])
     goal = np.array([e.q_cmd for e in events[: n - 1]])  # the goal in force while q was reached
-    tau = np.clip(kp * (goal - q), -stall, stall)
+    if servo.realistic:
+        tau = servo.torque(goal, q)
+    else:
+        tau = np.clip(servo.kp * (goal - q), -servo.stall_torque_nm, servo.stall_torque_nm)
     jac = k.jacobian(q)  # (t, 6, 3, 3)
-    f_est = -np.linalg.solve(np.swapaxes(jac, -1, -2), tau[..., None])[..., 0]
+    sigma_min = np.linalg.svd(jac, compute_uv=False)[..., -1]
+    regular = sigma_min > SINGULAR_M
+    jac_t = np.swapaxes(jac, -1, -2)
+    safe = np.where(regular[..., None, None], jac_t, np.eye(3))
+    f_est = -np.linalg.solve(safe, tau[..., None])[..., 0]
     rot = np.array([_quat_to_mat(t.body_quat) for t in truths[1:n]])
     f_true = np.einsum("tji,tlj->tli", rot, np.array([t.foot_force for t in truths[1:n]]))
     touching = np.array([t.hook_rung >= 0 for t in truths[1:n]])
@@ -200,22 +211,26 @@ def force_proxy(
     r2: list[float | None] = []
     ez_r2: list[float | None] = []
     for leg in range(N_LEGS):
-        on = touching[:, leg]
+        on = touching[:, leg] & regular[:, leg]
+        ez_r2.append(_r2_linear(e_z[touching[:, leg], leg], f_true[touching[:, leg], leg, 2]))
         if on.sum() < 3:
             rms.append(None)
             r2.append(None)
-            ez_r2.append(None)
             continue
         err = f_est[on, leg] - f_true[on, leg]
         rms.append(round(float(np.sqrt(np.mean(np.sum(err * err, axis=-1)))), 3))
         var = np.sum((f_true[on, leg] - f_true[on, leg].mean(axis=0)) ** 2)
         r2.append(round(float(1.0 - np.sum(err * err) / var), 3) if var > 0 else None)
-        ez_r2.append(_r2_linear(e_z[on, leg], f_true[on, leg, 2]))
-    return {"jacobian_rms_N": rms, "jacobian_r2": r2, "ez_r2": ez_r2}
+    return {
+        "jacobian_rms_N": rms,
+        "jacobian_r2": r2,
+        "ez_r2": ez_r2,
+        "singular_ticks": (~regular).sum(axis=0).tolist(),
+    }
 
 
 def _r2_linear(x: FloatArray, y: FloatArray) -> float | None:
-    if np.ptp(x) == 0 or np.ptp(y) == 0:
+    if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
         return None
     c = np.corrcoef(x, y)[0, 1]
     return round(float(c * c), 3)
