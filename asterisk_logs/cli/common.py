@@ -10,7 +10,14 @@ from typing import Any
 
 from asterisk_logs.geometry import RobotModel, default_model, load_model
 
-__all__ = ["add_geometry_option", "model_from_args", "print_json", "table", "verb_parser"]
+__all__ = [
+    "add_geometry_option",
+    "add_set_option",
+    "model_from_args",
+    "print_json",
+    "table",
+    "verb_parser",
+]
 
 
 def verb_parser(
@@ -35,6 +42,17 @@ def add_geometry_option(parser: argparse.ArgumentParser) -> None:
         "--geometry",
         metavar="FILE",
         help="robot geometry TOML (default: the packaged, calibrated asterisk.toml)",
+    )
+
+
+def add_set_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--set NAME=VALUE`` (repeatable controller parameter overrides)."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a controller parameter (SI units), repeatable",
     )
 
 

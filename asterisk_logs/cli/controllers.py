@@ -6,6 +6,7 @@ import argparse
 
 from asterisk_logs.cli.common import (
     add_geometry_option,
+    add_set_option,
     model_from_args,
     print_json,
     table,
@@ -29,13 +30,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         nargs="?",
         help="proposed, previous, package.module:Class or path/file.py:Class (default: all)",
     )
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a parameter (SI units), repeatable",
-    )
+    add_set_option(p)
     p.add_argument("--json", action="store_true", help="print JSON")
     add_geometry_option(p)
     p.set_defaults(func=run)

@@ -7,6 +7,7 @@ from typing import Any
 
 from asterisk_logs.cli.common import (
     add_geometry_option,
+    add_set_option,
     model_from_args,
     print_json,
     table,
@@ -33,13 +34,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         default="proposed",
         help="proposed (default), previous, package.module:Class or path/file.py:Class",
     )
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a controller parameter (SI units), repeatable",
-    )
+    add_set_option(p)
     p.add_argument(
         "--duration", type=float, metavar="S", help="length [s] (hold: 5; paper-lift: all of it)"
     )
@@ -82,7 +77,8 @@ def _text(s: dict[str, Any]) -> str:
     head = (
         f"{s['scenario']} with {s['controller']} ({s['servo']} servos): "
         + (f"FELL at {s['fell_at_s']:.2f} s ({s['stop_reason']})" if s["fell"] else "held")
-        + f", rose {s['rise_m'] * 1e3:.1f} mm of {s['commanded_rise_m'] * 1e3:.1f} mm commanded"
+        + f", rose {s['rise_m'] * 1e3:.1f} mm of {s['commanded_rise_m'] * 1e3 + 0.0:.1f} mm "
+        "commanded"
     )
     rows = [
         [f"leg {i}", s["peak_E_mm"][i], s["peak_ez_mm"][i], s["hooks_end"][i]] for i in range(6)

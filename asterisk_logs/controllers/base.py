@@ -63,7 +63,7 @@ class ControllerParams:
                 unit = known[name].metadata.get("unit", "")
                 raise ParameterError(
                     f"parameter {name} = {raw!r} is not a number",
-                    f"give a number in {unit}" if unit else "give a number",
+                    f"give a number in {unit}" if unit not in ("", "1") else "give a number",
                 ) from err
         return dataclasses.replace(self, **changes)
 
