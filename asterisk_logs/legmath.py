@@ -147,5 +147,6 @@ class TickKinematics:
 
 
 def all_finite(values: Flat) -> bool:
-    """True if every value is finite."""
-    return all(map(math.isfinite, values))
+    """True if every value is finite (their sum is: NaN and inf propagate through it; values
+    near 1e308, whose sum overflows, count as not finite)."""
+    return math.isfinite(sum(values))

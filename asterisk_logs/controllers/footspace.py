@@ -69,7 +69,7 @@ def _first_bad(values: Flat) -> str:
     for i, v in enumerate(values):
         if not math.isfinite(v):
             return f"leg {i // 3} [{i % 3}] = {v}"
-    return "none"
+    return "values so large that their sum overflows"
 
 
 @dataclass(frozen=True, eq=False, slots=True)

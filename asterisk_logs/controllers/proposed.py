@@ -285,10 +285,11 @@ class ForceDistributionController(FootSpaceController):
         s_x: list[float] = []
         s_z: list[float] = []
         f_m: list[float] = []
-        # Steps 4 (support_flags) and (5) (force_margin). Inputs are finite (step checks), so
-        # max/min and sign need no NaN cases; the comparisons keep numpy's choice between ±0.
+        # Steps 4 (support_flags) and (5) (force_margin). f_x is never 0 (d > 0), so
+        # sign(s_dx) == sign(f_x) is s_dx·sign(f_x) > 0. Inputs are finite (step checks), so
+        # max/min need no NaN cases; the comparisons keep numpy's choice between ±0.
         for sdx, sdz, sf, ex in zip(support[0::2], support[1::2], self._sign_f, e_x, strict=True):
-            s_x.append(1.0 if (sdx > 0.0) - (sdx < 0.0) == sf else 0.0)
+            s_x.append(1.0 if sdx * sf > 0.0 else 0.0)
             v = (sdz - b2) / b_span
             v = (1.0 if v > 1.0 else v) if v >= 0.0 else 0.0
             s_z.append(v)
@@ -297,7 +298,7 @@ class ForceDistributionController(FootSpaceController):
         if p.x_fallback:
             sdx_all = support[0::2]
             for legs in self._group_legs:
-                if not any(s_x[i] for i in legs):
+                if not any(map(s_x.__getitem__, legs)):
                     scores = [sdx_all[i] * self._sign_f[i] for i in legs]
                     best = max(scores)
                     for i, sc in zip(legs, scores, strict=True):
