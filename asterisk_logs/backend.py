@@ -96,6 +96,11 @@ class Backend(Protocol):
         """Set every servo's compliance margin, slope and punch."""
         ...
 
+    @property
+    def last_sent(self) -> FloatArray:
+        """The goal positions (6, 3) [rad] the last write() sent, after the backend's clamping."""
+        ...
+
     def wait_period(self) -> None:
         """Let one control period pass (simulation: step the physics)."""
         ...

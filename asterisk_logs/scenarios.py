@@ -44,6 +44,19 @@ class Scenario:
     period_ns: int = CONTROL_PERIOD_NS
 
     @property
+    def phases(self) -> tuple[str, ...]:
+        """Names of the phases :meth:`phase` returns (hold: one; lifts: still, lift, settle)."""
+        if self.lift_start >= self.ticks:
+            return (self.name,)
+        return ("still", "lift", "settle")
+
+    def phase(self, tick: int) -> int:
+        """Index into :attr:`phases` of the phase ``tick`` is in."""
+        if self.lift_start >= self.ticks or tick < self.lift_start:
+            return 0
+        return 1 if tick < self.lift_end else 2
+
+    @property
     def ticks(self) -> int:
         """Number of control ticks."""
         return len(self.d_move)
@@ -83,6 +96,8 @@ def make_scenario(
     name: str, controller: Controller, rung_spacing_m: float, duration_s: float | None = None
 ) -> Scenario:
     """The scenario ``name`` for ``controller`` (the previous method lifts at 0.067 m/s)."""
+    if duration_s is not None and not (math.isfinite(duration_s) and 0 < duration_s <= 3600):
+        raise ParameterError(f"duration {duration_s} s", "give 0 < duration <= 3600 s")
     if name == "hold":
         return hold(5.0 if duration_s is None else duration_s)
     if name == "paper-lift":

@@ -98,6 +98,11 @@ class SimBackend:
         self._goal = np.clip(goal, self._lo, self._hi)
         self._set_ctrl()
 
+    @property
+    def last_sent(self) -> FloatArray:
+        """The goal positions (6, 3) in force, after clamping to the joint ranges."""
+        return self._goal.reshape(_SHAPE).copy()
+
     def set_compliance(self, compliance: Compliance) -> None:
         """Change every servo's compliance (the spring rate of the ideal mode follows the slope)."""
         self._servo = dataclasses.replace(self._servo, compliance=compliance)

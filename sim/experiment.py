@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_LEGS, RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
@@ -23,7 +24,15 @@ from sim.backend import SimBackend, Truth
 from sim.mjcf import Scene
 from sim.servo import ServoModel
 
-__all__ = ["SETTLE_S", "FallDetector", "SimRun", "TickLog", "simulate"]
+__all__ = [
+    "SETTLE_S",
+    "FallDetector",
+    "SetupError",
+    "SimRun",
+    "TickLog",
+    "settle_hanging",
+    "simulate",
+]
 
 #: Time the robot hangs with the servos holding the start posture before a run [s].
 SETTLE_S = 1.0
@@ -101,20 +110,44 @@ def simulate(
     """
     scene = Scene(model, ServoModel(model.stall_torque_nm, realistic=realistic))
     backend = SimBackend(scene)
-    backend.settle(settle_s)
-    z0 = float(backend.truth().body_pos[2])
+    z0 = settle_hanging(backend, settle_s)
     fall = FallDetector(backend, z0)
     log = TickLog()
     truths: list[Truth] = []
 
-    def keep_truth(event: TickEvent) -> str | None:
+    def watch(event: TickEvent) -> str | None:
+        # Log the tick and its truth first, so that a falling tick is in the summary too.
+        log(event)
+        reason = fall(event)
         assert fall.last_truth is not None
         truths.append(fall.last_truth)
-        return None
+        return reason
 
-    outcome = run(backend, controller, scenario, [fall, keep_truth, log, *observers])
+    outcome = run(backend, controller, scenario, [watch, *observers])
     summary = summarise(scene, scenario, controller, outcome, log, truths, z0)
+    summary["sim_time_s"] = backend.t_ns * 1e-9
+    summary["rtf"] = round(backend.t_ns * 1e-9 / outcome.wall_s, 1) if outcome.wall_s > 0 else None
     return SimRun(scene, scenario, controller, outcome, log, truths, summary)
+
+
+class SetupError(AsteriskError):
+    """The simulated robot cannot start the experiment."""
+
+
+def settle_hanging(backend: SimBackend, settle_s: float) -> float:
+    """Let the robot hang still for ``settle_s``; return its body height [m].
+
+    Raises :class:`SetupError` if it did not stay hooked (a start posture that cannot hold).
+    """
+    backend.settle(settle_s)
+    truth = backend.truth()
+    if math.degrees(truth.tilt_rad) > FallDetector.max_tilt_deg or not np.any(truth.hook_rung >= 0):
+        raise SetupError(
+            f"the robot did not stay hooked in the start posture (tilt "
+            f"{math.degrees(truth.tilt_rad):.0f} deg, hooks on rungs {truth.hook_rung.tolist()})",
+            "check the geometry file and the rung spacing",
+        )
+    return float(truth.body_pos[2])
 
 
 def _legs(mask: FloatArray) -> list[int]:
@@ -132,6 +165,15 @@ def summarise(  # noqa: PLR0917 (one record of a run)
 ) -> dict[str, Any]:
     """The ``asterisk sim --json`` summary (units in the key names)."""
     states = [e.state for e in log.events if e.state is not None]
+    if not states or not truths:
+        return {
+            "scenario": scenario.name,
+            "controller": controller.name,
+            "fell": outcome.stop_reason is not None and outcome.stop_reason.startswith("fell"),
+            "fell_at_s": 0.0,
+            "stop_reason": outcome.stop_reason,
+            "ticks": outcome.ticks,
+        }
     E = np.array([s.E for s in states])
     e_z = np.array([s.e[:, 2] for s in states])
     s_z = np.array([s.s_z for s in states])
@@ -167,6 +209,7 @@ def summarise(  # noqa: PLR0917 (one record of a run)
         "peak_torque_Nm": round(float(np.abs(effort).max()), 3),
         "saturated_fraction": round(float(np.mean(peak_per_tick >= 0.98 * stall)), 4),
         "hooks_end": truths[-1].hook_rung.tolist(),
+        "unreachable_ticks": np.sum([~s.reachable for s in states], axis=0).tolist(),
         "force_proxy": proxy,
         "wall_s": round(outcome.wall_s, 3),
         "rtf": round(sim_s / outcome.wall_s, 1) if outcome.wall_s > 0 else None,

@@ -77,6 +77,14 @@ class Scene:
                 f"substeps = {self.substeps}",
                 "give a divisor of 17,600,000 ns (8 gives 2.2 ms steps)",
             )
+        start = lift_postures(self.model, 2)
+        if not start.reachable[0].all():
+            legs = [int(i) for i in np.flatnonzero(~start.reachable[0])]
+            raise ParameterError(
+                f"the start posture of the lift is out of reach for rung spacing "
+                f"{self.model.ladder.rung_spacing_m * 1e3:.0f} mm (legs {legs})",
+                "use a rung spacing the legs reach (250-380 mm with the packaged geometry)",
+            )
 
     @property
     def timestep_ns(self) -> int:

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from asterisk_logs import __version__
-from asterisk_logs.cli import analyze, calibrate, controllers, sim
+from asterisk_logs.cli import analyze, calibrate, controllers, record, sim
 from asterisk_logs.errors import AsteriskError
 
 __all__ = ["main"]
@@ -18,6 +18,7 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "calibrate": calibrate.register,
     "controllers": controllers.register,
     "sim": sim.register,
+    "record": record.register,
 }
 
 

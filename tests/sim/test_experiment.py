@@ -82,15 +82,28 @@ def test_a_lost_hold_ends_with_fell_and_the_time(model: RobotModel) -> None:
 
 
 def test_out_of_reach_targets_are_clamped_and_flagged(model: RobotModel) -> None:
-    """Asked to rise two rung spacings, the legs run out of reach: clamped, flagged, in range."""
+    """Asked to rise two rung spacings, the upper legs run out of reach: clamped, flagged, in
+    range. (Leg 3 is flagged from the start: its start posture is 97 % stretched.)"""
     ctl = make_controller("proposed", model)
     scenario = Scenario("overreach", (0.0,) * 10 + (-0.002,) * 300, 10, 310)
     run = simulate(model, ctl, scenario)
     states = [e.state for e in run.log.events if e.state is not None]
-    assert any(not s.reachable.all() for s in states)
+    upper = [0, 1, 5]
+    first = [s.tick for s in states if not s.reachable[upper].all()]
+    assert first, "the upper legs never ran out of reach"
+    # not before the body was commanded past the rung the upper legs hold (0.3 m)
+    assert -sum(scenario.d_move[: first[0] + 1]) > 0.25
+    assert all(states[-1].reachable[upper] == 0)
     k = kinematics(model)
     q_cmd = np.array([e.q_cmd for e in run.log.events])
     assert np.all((q_cmd >= k.q_min) & (q_cmd <= k.q_max))
+    assert run.summary["unreachable_ticks"][1] > 0
+
+
+def test_an_unreachable_start_is_a_clear_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sim", "paper-lift", "--l", "450"]) == 2
+    err = capsys.readouterr().err
+    assert "out of reach" in err and "Traceback" not in err
 
 
 def test_runs_are_deterministic(model: RobotModel) -> None:
@@ -114,6 +127,7 @@ def test_cli_sim_json(capsys: pytest.CaptureFixture[str]) -> None:
         (["sim", "hold", "--set", "K9=1"], "unknown parameter"),
         (["sim", "hold", "--controller", "nope"], "nope"),
         (["sim", "hold", "--duration", "-1"], "duration"),
+        (["sim", "paper-lift", "--duration", "inf"], "duration"),
         (["sim", "paper-lift", "--l", "5"], "rung spacing"),
     ],
 )

@@ -1,0 +1,98 @@
+"""``asterisk record``: run an experiment and write its MCAP log."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from asterisk_logs.cli.common import (
+    add_geometry_option,
+    add_set_option,
+    model_from_args,
+    print_json,
+    verb_parser,
+)
+from asterisk_logs.controllers import make_controller, parse_overrides
+from asterisk_logs.errors import ParameterError
+from asterisk_logs.loop import TickEvent
+from asterisk_logs.scenarios import SCENARIOS, make_scenario
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``record`` verb."""
+    p = verb_parser(
+        sub,
+        "record",
+        "run a scenario and record every channel to an MCAP log",
+        "asterisk record --scenario paper-lift --controller proposed --out run.mcap",
+    )
+    p.add_argument("--backend", choices=("sim",), default="sim", help="robot (default: sim)")
+    p.add_argument("--scenario", choices=SCENARIOS, default="paper-lift", help="what to do")
+    p.add_argument("--controller", default="proposed", help="proposed, previous or module:Class")
+    add_set_option(p)
+    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    p.add_argument("--realistic", action="store_true", help="realistic servo model (sim)")
+    p.add_argument(
+        "--flush-interval",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="longest time between flushes to disk: what a crash can lose at most (default 0.5 s)",
+    )
+    p.add_argument("--out", required=True, metavar="FILE.mcap", help="log file to write")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    add_geometry_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``asterisk record``."""
+    from recorder.record import record_sim  # noqa: PLC0415 (MuJoCo only for this verb)
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise ParameterError(f"{out} exists", "choose another --out or add --force")
+    if args.duration is not None and not args.duration > 0:
+        raise ParameterError(f"--duration {args.duration}", "give a positive number of seconds")
+    model = model_from_args(args)
+    controller = make_controller(args.controller, model, parse_overrides(args.set))
+    scenario = make_scenario(
+        args.scenario, controller, model.ladder.rung_spacing_m, duration_s=args.duration
+    )
+    progress = None
+    if not args.no_progress and sys.stderr.isatty():
+        from tqdm import tqdm  # noqa: PLC0415
+
+        bar = tqdm(total=scenario.ticks, unit="tick", desc=f"recording {out.name}")
+
+        def progress(event: TickEvent) -> None:
+            bar.update(1)
+
+    result = record_sim(
+        model,
+        controller,
+        args.controller,
+        scenario,
+        out,
+        realistic=args.realistic,
+        geometry_path=args.geometry,
+        flush_interval_s=args.flush_interval,
+        progress=progress,
+    )
+    if progress is not None:
+        bar.close()
+    summary = {"out": str(result.path), **result.summary}
+    if args.json:
+        print_json(summary)
+    else:
+        reason = result.outcome.stop_reason or "finished"
+        print(
+            f"wrote {result.path}: {result.outcome.ticks} ticks, {result.messages} messages "
+            f"({reason})"
+        )
+    return 0

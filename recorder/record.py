@@ -1,0 +1,245 @@
+"""Record an experiment: the control loop with a log observer writing every channel.
+
+``record_sim`` runs a scenario on the simulated robot and writes the MCAP log of
+:mod:`asterisk_logs.log.schema`. SIGINT and SIGTERM stop the run between two ticks and finish
+the file cleanly (summary, index); the writer's timed flushes bound what a SIGKILL can lose.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from asterisk_logs import __version__
+from asterisk_logs.backend import Backend
+from asterisk_logs.controllers.base import Controller
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.kinematics import kinematics
+from asterisk_logs.log import schema
+from asterisk_logs.log.cdr import CdrWriter
+from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
+from asterisk_logs.scenarios import Scenario
+from recorder.encode import (
+    IDENTITY_POSE,
+    ContactEncoder,
+    JointStateEncoder,
+    StateEncoder,
+    TfEncoder,
+    stamp,
+)
+from recorder.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
+
+__all__ = ["LogObserver", "RecordResult", "event_payload", "record_sim", "run_metadata"]
+
+#: rcl_interfaces/Log levels.
+INFO, WARN, ERROR = 20, 30, 40
+
+
+def event_payload(t_ns: int, level: int, text: str, name: str = "asterisk") -> bytes:
+    """An rcl_interfaces/msg/Log message for /events."""
+    sec, nsec = stamp(t_ns)
+    w = CdrWriter().write("i", sec).write("I", nsec).write("B", level)
+    return w.string(name).string(text).string("").string("").write("I", 0).payload()
+
+
+class LogObserver:
+    """A loop observer writing every channel of one tick; see :mod:`asterisk_logs.log.schema`.
+
+    ``truth`` gives the simulator's ground truth of the tick (None on hardware).
+    """
+
+    def __init__(
+        self,
+        writer: LogWriter,
+        backend: Backend,
+        model: RobotModel,
+        scenario: Scenario,
+        truth: Callable[[], Any] | None = None,
+    ) -> None:
+        self.writer = writer
+        self.backend = backend
+        self.scenario = scenario
+        self.truth = truth
+        self._joints = JointStateEncoder()
+        self._state = StateEncoder()
+        self._tf = TfEncoder(kinematics(model))
+        self._contact = ContactEncoder()
+        self._phase = -1
+
+    def note(self, t_ns: int, level: int, text: str) -> None:
+        """Write an event (phase change, fault, operator note)."""
+        self.writer.write("/events", t_ns, event_payload(t_ns, level, text))
+
+    def __call__(self, event: TickEvent) -> str | None:
+        w = self.writer
+        r = event.reading
+        t = r.t_ns
+        phase = self.scenario.phase(event.tick)
+        if phase != self._phase:
+            self._phase = phase
+            self.note(t, INFO, f"phase {self.scenario.phases[phase]} at tick {event.tick}")
+        w.write("/joint_states", t, self._joints.encode(t, r.q, r.dq, r.effort))
+        w.write("/joint_commands", t, self._joints.encode(t, self.backend.last_sent, None, None))
+        w.write("/joint_commands/requested", t, self._joints.encode(t, event.q_cmd, None, None))
+        if event.state is not None:
+            w.write("/controller/state", t, self._state.encode(t, event.state, phase, event.held))
+        truth = self.truth() if self.truth is not None else None
+        if truth is not None:
+            pos, quat = truth.body_pos, truth.body_quat
+            w.write(
+                "/sim/contact_forces",
+                t,
+                self._contact.encode(t, truth.foot_force, truth.hook_rung, pos, quat),
+            )
+        else:
+            pos, quat = IDENTITY_POSE
+        w.write("/tf", t, self._tf.encode(t, r.q, pos, quat))
+        w.tick_done()
+        return None
+
+
+def run_metadata(
+    backend: str, scenario: Scenario, controller: Controller, ref: str, seed: int
+) -> dict[str, dict[str, str]]:
+    """The metadata records of a run (schema, run, controller)."""
+    p = controller.params
+    return {
+        "schema": {"version": schema.SCHEMA_VERSION, "name": "asterisk-logs"},
+        "run": {
+            "backend": backend,
+            "scenario": scenario.name,
+            "software_version": __version__,
+            "start_wall_time_ns": str(time.time_ns()),
+            "seed": str(seed),
+            "period_ns": str(scenario.period_ns),
+            "phases": json.dumps(list(scenario.phases)),
+            "d_move_m": json.dumps(list(scenario.d_move)),
+            "lift_start": str(scenario.lift_start),
+            "lift_end": str(scenario.lift_end),
+        },
+        "controller": {
+            "ref": ref,
+            "name": controller.name,
+            "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
+            "params": json.dumps(p.describe()),
+        },
+    }
+
+
+def geometry_metadata(model: RobotModel) -> dict[str, str]:
+    """Every geometry value as text (SI units; sources in the attached file)."""
+    out: dict[str, str] = {}
+    for f in fields(model):
+        if f.name == "sources":
+            continue
+        value = getattr(model, f.name)
+        if f.name == "ladder":
+            for lf in fields(value):
+                out[f"ladder.{lf.name}"] = repr(getattr(value, lf.name))
+        else:
+            out[f.name] = json.dumps(list(value)) if isinstance(value, tuple) else repr(value)
+    return out
+
+
+def geometry_file_bytes(path: str | None) -> bytes:
+    """The geometry file used: ``path`` or the packaged default."""
+    if path:
+        return Path(path).read_bytes()
+    return resources.files("asterisk_logs").joinpath("data/asterisk.toml").read_bytes()
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[Callable[[TickEvent], str | None]]:
+    """An observer that stops the run at the next tick after SIGINT or SIGTERM."""
+    received: list[str] = []
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        received.append(signal.Signals(signum).name)
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def observer(event: TickEvent) -> str | None:
+        return f"stopped by {received[0]}" if received else None
+
+    try:
+        yield observer
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+@dataclass(frozen=True)
+class RecordResult:
+    """A finished recording."""
+
+    path: Path
+    outcome: RunOutcome
+    messages: int
+    summary: dict[str, Any]
+
+
+def record_sim(
+    model: RobotModel,
+    controller: Controller,
+    controller_ref: str,
+    scenario: Scenario,
+    out: str | Path,
+    *,
+    realistic: bool = False,
+    geometry_path: str | None = None,
+    flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
+    progress: Observer | None = None,
+) -> RecordResult:
+    """Run ``scenario`` in simulation and write its log to ``out``."""
+    from sim.backend import SimBackend  # noqa: PLC0415 (MuJoCo only when simulating)
+    from sim.experiment import SETTLE_S, FallDetector, settle_hanging  # noqa: PLC0415
+    from sim.mjcf import Scene  # noqa: PLC0415
+    from sim.servo import ServoModel  # noqa: PLC0415
+
+    scene = Scene(model, ServoModel(model.stall_torque_nm, realistic=realistic))
+    backend = SimBackend(scene)
+    fall = FallDetector(backend, settle_hanging(backend, SETTLE_S))
+    with LogWriter(out, flush_interval_s=flush_interval_s) as writer:
+        for name, data in run_metadata("sim", scenario, controller, controller_ref, 0).items():
+            writer.add_metadata(name, data)
+        run_info = {"servo": "realistic" if realistic else "ideal", "settle_s": str(SETTLE_S)}
+        writer.add_metadata("sim", run_info)
+        writer.add_metadata("robot_geometry", geometry_metadata(model))
+        writer.add_attachment(
+            "geometry.toml", "application/toml", geometry_file_bytes(geometry_path), 0
+        )
+        writer.add_attachment("model.mjcf.xml", "application/xml", backend.mjcf.encode(), 0)
+        log = LogObserver(writer, backend, model, scenario, truth=lambda: fall.last_truth)
+        log.note(0, INFO, f"start: {scenario.name} with {controller_ref} (sim)")
+        writer.flush()
+
+        def watch(event: TickEvent) -> str | None:
+            reason = fall(event)  # ground truth of the tick, then the fall check
+            log(event)  # the tick is logged even when it is the one that fell
+            return reason
+
+        observers: list[Observer] = [watch]
+        if progress is not None:
+            observers.append(progress)
+        with stop_on_signals() as stop:
+            outcome = run(backend, controller, scenario, [*observers, stop])
+        last_t = (outcome.ticks - 1) * scenario.period_ns
+        reason = outcome.stop_reason or "finished"
+        log.note(last_t, ERROR if reason.startswith("fell") else INFO, f"end: {reason}")
+        truth = fall.last_truth
+        summary = {
+            "ticks": outcome.ticks,
+            "stop_reason": outcome.stop_reason,
+            "rise_m": None if truth is None else float(truth.body_pos[2]) - fall.z0,
+            "messages": writer.messages,
+        }
+        messages = writer.messages
+    return RecordResult(Path(out), outcome, messages, summary)
