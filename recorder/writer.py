@@ -75,15 +75,24 @@ class LogWriter:
         self.messages = 0
 
     # ------------------------------------------------------------ records
-    def add_channel(self, topic: str, schema_name: str | None = None) -> int:
-        """Register a channel (its schema from :data:`schema.TOPICS` unless given)."""
+    def add_channel(
+        self,
+        topic: str,
+        schema_name: str | None = None,
+        schema_data: bytes | None = None,
+        schema_encoding: str = "ros2msg",
+        message_encoding: str = "cdr",
+    ) -> int:
+        """Register a channel: its schema from :data:`schema.TOPICS` and :data:`schema.MSGDEFS`
+        unless given (``asterisk recover`` copies the schemas of the file it rescues)."""
         name = schema_name or schema.TOPICS[topic]
         if name not in self._schemas:
+            data = schema_data if schema_data is not None else schema.MSGDEFS[name].encode()
             self._schemas[name] = self._mcap.register_schema(
-                name=name, encoding="ros2msg", data=schema.MSGDEFS[name].encode("utf-8")
+                name=name, encoding=schema_encoding, data=data
             )
         channel = self._mcap.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schemas[name]
+            topic=topic, message_encoding=message_encoding, schema_id=self._schemas[name]
         )
         self.channels[topic] = channel
         return channel

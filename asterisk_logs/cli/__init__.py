@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 
 from asterisk_logs import __version__
-from asterisk_logs.cli import analyze, calibrate, controllers, record, sim
+from asterisk_logs.cli import analyze, calibrate, controllers, logs, record, sim
 from asterisk_logs.errors import AsteriskError
 
 __all__ = ["main"]
@@ -19,6 +20,7 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "controllers": controllers.register,
     "sim": sim.register,
     "record": record.register,
+    "logs": logs.register,
 }
 
 
@@ -50,6 +52,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader of our output went away (| head): stop quietly.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     return code
 
 

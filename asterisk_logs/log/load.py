@@ -140,13 +140,12 @@ class Log:
         s = self._scan
         if s.damage is not None:
             lost = s.size - s.good_bytes
-            text = (
-                f"{self.path}: {s.damage} after byte {s.good_bytes} of {s.size} "
-                f"({lost} bytes lost); loaded what precedes it"
-            )
+            text = f"{self.path}: {s.damage} after byte {s.good_bytes} of {s.size} ({lost} bytes)"
             if strict:
-                raise LogDamageError(text, f"run: asterisk recover {self.path} --out fixed.mcap")
-            warnings.warn(text, LogDamageWarning, stacklevel=2)
+                raise LogDamageError(
+                    text, f"rescue what is readable: asterisk recover {self.path} --out fixed.mcap"
+                )
+            warnings.warn(f"{text} lost; loaded what precedes it", LogDamageWarning, stacklevel=3)
         self.damage = s.damage
         self.metadata = s.metadata
         self._check_version()

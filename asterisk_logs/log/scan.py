@@ -206,6 +206,7 @@ def _take(result: Scan, record: object, topics: set[str] | None) -> None:
 
 def _describe(err: Exception) -> str:
     text = str(err).strip() or type(err).__name__
-    if "EndOfFile" in type(err).__name__ or ("end" in text.lower() and "file" in text.lower()):
-        return "the file ends early"
+    truncated = isinstance(err, struct.error | EOFError) or "EndOfFile" in type(err).__name__
+    if truncated:
+        return "the file ends inside a record (truncated)"
     return f"damaged record ({text})"
