@@ -135,14 +135,15 @@ def recover(args: argparse.Namespace) -> int:
         for i in np.argsort(times, kind="stable"):
             ch = channels[int(owner[i])]
             writer.write(ch.channel.topic, int(times[i]), bytes(payloads[int(owner[i])][slot[i]]))
-    lost = s.size - s.good_bytes if s.damage is not None else 0
+    lost = s.size - s.good_bytes if not s.complete else 0
     messages = {ch.channel.topic: len(ch.times) for ch in channels}
     last_ns = int(times.max()) if len(times) else 0
     report: dict[str, Any] = {
         "out": str(dst),
         "complete_input": s.damage is None,
         "damage": s.damage,
-        "bytes_lost": lost,
+        "bytes_lost_at_end": lost,
+        "damaged_chunks": len(s.bad_chunks),
         "messages": messages,
         "last_log_time_ns": last_ns if len(times) else None,
     }
@@ -151,8 +152,9 @@ def recover(args: argparse.Namespace) -> int:
     elif s.damage is None:
         print(f"{src} was complete; rewrote {sum(messages.values())} messages to {dst}")
     else:
+        where = f"; {lost} bytes after byte {s.good_bytes} lost" if not s.complete else ""
         print(
-            f"{src}: {s.damage}; {lost} bytes after byte {s.good_bytes} lost. Recovered "
+            f"{src}: {s.damage}{where}. Recovered "
             f"{sum(messages.values())} messages up to t = {last_ns * 1e-9:.3f} s into {dst}"
         )
     return 0 if s.damage is None else EXIT_LOST

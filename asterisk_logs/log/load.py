@@ -139,8 +139,10 @@ class Log:
         self._scan: Scan = scan(self.path, set(topics) if topics is not None else None)
         s = self._scan
         if s.damage is not None:
-            lost = s.size - s.good_bytes
-            text = f"{self.path}: {s.damage} after byte {s.good_bytes} of {s.size} ({lost} bytes)"
+            text = f"{self.path}: {s.damage}"
+            if not s.complete:
+                lost = s.size - s.good_bytes
+                text += f" after byte {s.good_bytes} of {s.size} ({lost} bytes)"
             if strict:
                 raise LogDamageError(
                     text, f"rescue what is readable: asterisk recover {self.path} --out fixed.mcap"

@@ -63,6 +63,8 @@ class Scan:
     complete: bool = False
     damage: str | None = None
     good_bytes: int = 0
+    #: Chunks that could not be read (offset, reason); the scan goes on after them.
+    bad_chunks: list[tuple[int, str]] = field(default_factory=list)
 
     def by_topic(self) -> dict[str, ChannelData]:
         """Channels by topic."""
@@ -179,13 +181,24 @@ def scan(path: str | Path, topics: set[str] | None = None) -> Scan:
             ch.schema = result.schemas.get(ch.channel.schema_id)
     if not result.complete and result.damage is None:
         result.damage = "the file ends before its footer"
+    if result.bad_chunks:
+        bad = ", ".join(f"at byte {o}: {why}" for o, why in result.bad_chunks[:3])
+        more = f" and {len(result.bad_chunks) - 3} more" if len(result.bad_chunks) > 3 else ""
+        skipped = f"{len(result.bad_chunks)} damaged chunk(s) skipped ({bad}{more})"
+        result.damage = skipped if result.damage is None else f"{skipped}; {result.damage}"
     return result
 
 
 def _take(result: Scan, record: object, topics: set[str] | None) -> None:
     """File one top-level record into the scan."""
     if isinstance(record, Chunk):
-        _index_chunk(result, _decompress(record), topics)
+        try:
+            data = _decompress(record)
+        except (LogFormatError, zstandard.ZstdError, ValueError) as err:
+            # A damaged chunk: skip it, the records after it are framed independently.
+            result.bad_chunks.append((result.good_bytes, _describe(err)))
+            return
+        _index_chunk(result, data, topics)
     elif isinstance(record, Schema):
         result.schemas[record.id] = record
     elif isinstance(record, Channel):

@@ -8,8 +8,7 @@ import pytest
 
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.geometry import default_model
-from asterisk_logs.scenarios import paper_lift
-from asterisk_logs.scenarios import Scenario
+from asterisk_logs.scenarios import Scenario, paper_lift
 from recorder.record import RecordResult, record_sim
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import LogFormatError, open_log
@@ -111,6 +111,7 @@ def test_rerun_checks_and_converts_the_log(recorded: RecordResult, tmp_path: Pat
         text=True,
         timeout=120,
         env=env,
+        check=False,
     )
     assert check.returncode == 0, check.stdout + check.stderr
     assert "/joint_states" in check.stdout
@@ -121,6 +122,7 @@ def test_rerun_checks_and_converts_the_log(recorded: RecordResult, tmp_path: Pat
         text=True,
         timeout=120,
         env=env,
+        check=False,
     )
     assert conv.returncode == 0, conv.stderr
     import rerun as rr  # noqa: PLC0415
@@ -161,7 +163,7 @@ def test_another_schema_major_version_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "future.mcap"
     with LogWriter(path) as w:
         w.add_metadata("schema", {"version": "2.0", "name": "asterisk-logs"})
-    with pytest.raises(LogFormatError, match="schema 2.0"):
+    with pytest.raises(LogFormatError, match=r"schema 2\.0"):
         open_log(path)
 
 

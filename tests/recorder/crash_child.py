@@ -1,0 +1,42 @@
+"""Child process of the crash tests: record a long hold and report every tick on stdout.
+
+    python crash_child.py OUT.mcap FLUSH_INTERVAL_S
+
+Prints ``tick <n> <time.monotonic()>`` after the tick's messages were handed to the writer.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from asterisk_logs.controllers import make_controller
+from asterisk_logs.geometry import default_model
+from asterisk_logs.loop import TickEvent
+from asterisk_logs.scenarios import hold
+from recorder.record import record_sim
+
+
+def main() -> None:
+    out, interval = sys.argv[1], float(sys.argv[2])
+    model = default_model()
+
+    def report(event: TickEvent) -> None:
+        print(f"tick {event.tick} {time.monotonic():.6f}", flush=True)
+        time.sleep(0.002)  # slow the run to a few hundred ticks per second
+
+    print("start", flush=True)
+    record_sim(
+        model,
+        make_controller("proposed", model),
+        "proposed",
+        hold(60.0),
+        out,
+        flush_interval_s=interval,
+        progress=report,
+    )
+    print("done", flush=True)
+
+
+if __name__ == "__main__":
+    main()
