@@ -118,7 +118,9 @@ class TfEncoder:
             idx.append(np.arange(start, start + 7))
             stamps.append(layout.offset(f"t{t}_sec"))
         self._idx = np.concatenate(idx)
-        self._stamps = stamps
+        # sec, nanosec of every transform's header: 4-byte aligned, indexes of a uint32 view.
+        self._stamp_idx = np.array([(at - 4) // 4 for at in stamps])
+        assert all((at - 4) % 4 == 0 for at in stamps)
         self._count = (len(self._template) - 4) // 8
         self._k = k
         self._phi = k.phi
@@ -155,8 +157,9 @@ class TfEncoder:
         view = np.frombuffer(buf, dtype="<f8", offset=4, count=self._count)
         view[self._idx] = self.transforms(q, body_pos, body_quat_wxyz).reshape(-1)
         sec, nsec = stamp(t_ns)
-        for at in self._stamps:
-            _STAMP.pack_into(buf, at, sec, nsec)
+        words = np.frombuffer(buf, dtype="<u4", offset=4, count=2 * self._count)
+        words[self._stamp_idx] = sec
+        words[self._stamp_idx + 1] = nsec
         return bytes(buf)
 
 

@@ -1,11 +1,13 @@
 """Crash-safe MCAP writer: chunked, zstd, CRCs; closes a chunk and fsyncs at least every
 ``flush_interval_s`` so that a SIGKILL loses at most that much.
 
-It wraps the mcap library's ``Writer`` (record layout, indexes, summary) and uses its ``flush()``
-(mcap ≥ 1.6: finishes the chunk in progress and writes it out; the FACTS.md note that the Python
-writer has no public flush predates it), then ``os.fsync`` on the file. A clean :meth:`close`
-writes the summary and index; a killed process leaves a file whose complete chunks every MCAP
-reader streams (``asterisk recover`` rewrites it with an index).
+The MCAP records are written by :class:`recorder.mcap_chunks.ChunkWriter` (our message packing,
+the mcap library's record classes for chunks, indexes and summary: the library's ``Writer`` cost
+too much per message for the recorder's speed target). Every flush closes the open chunk,
+writes it out and ``os.fsync``s the file. A clean :meth:`close` writes the summary and index; a
+killed process leaves a file whose complete chunks every MCAP reader streams (``asterisk
+recover`` rewrites it with an index). (mcap ≥ 1.6's ``Writer`` has a public ``flush()`` too; the
+FACTS.md note that it has none predates it.)
 """
 
 from __future__ import annotations
@@ -17,11 +19,10 @@ from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO
 
-from mcap.writer import CompressionType, Writer
-
 from asterisk_logs import __version__
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.log import schema
+from recorder.mcap_chunks import ChunkWriter
 
 __all__ = ["DEFAULT_FLUSH_INTERVAL_S", "LogWriteError", "LogWriter"]
 
@@ -57,12 +58,7 @@ class LogWriter:
             raise LogWriteError(
                 f"cannot write {self.path}: {err.strerror}", "check the directory and permissions"
             ) from err
-        self._mcap = Writer(
-            self._file,
-            chunk_size=CHUNK_SIZE,
-            compression=CompressionType.ZSTD,
-            enable_crcs=True,
-        )
+        self._mcap = ChunkWriter(self._file, chunk_size=CHUNK_SIZE)
         self._mcap.start(profile="ros2", library=f"asterisk-logs {__version__}")
         self._schemas: dict[str, int] = {}
         self.channels: dict[str, int] = {}
@@ -113,12 +109,7 @@ class LogWriter:
 
     def write(self, topic: str, log_time_ns: int, payload: bytes) -> None:
         """One message; flushes when the flush interval has passed."""
-        self._mcap.add_message(
-            channel_id=self.channels[topic],
-            log_time=log_time_ns,
-            publish_time=log_time_ns,
-            data=payload,
-        )
+        self._mcap.add_message(self.channels[topic], log_time_ns, payload)
         self.messages += 1
 
     def tick_done(self) -> None:
@@ -128,7 +119,7 @@ class LogWriter:
 
     def flush(self) -> None:
         """Close the chunk in progress, write it and fsync the file."""
-        self._mcap.flush()  # type: ignore[no-untyped-call]
+        self._mcap.flush()
         self._file.flush()
         os.fsync(self._file.fileno())
         self._last_flush = self._clock()
@@ -138,7 +129,7 @@ class LogWriter:
         if self._closed:
             return
         self._closed = True
-        self._mcap.finish()  # type: ignore[no-untyped-call]
+        self._mcap.finish()
         self._file.flush()
         os.fsync(self._file.fileno())
         self._file.close()

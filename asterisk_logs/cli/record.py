@@ -91,8 +91,10 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         reason = result.outcome.stop_reason or "finished"
+        rise = result.summary.get("rise_m")
+        rose = f", body rose {rise * 1e3:.1f} mm" if rise is not None else ""
         print(
             f"wrote {result.path}: {result.outcome.ticks} ticks, {result.messages} messages "
-            f"({reason})"
+            f"({reason}{rose})"
         )
     return 0

@@ -181,3 +181,48 @@ def test_unknown_channels_use_the_generic_decoder(tmp_path: Path) -> None:
     frame = open_log(path).frame("/joint_states")
     assert list(frame["name[1]"]) == ["b"] * 3
     assert list(frame["position[0]"]) == [0.0, 1.0, 2.0]
+
+
+def test_our_chunk_writer_matches_the_mcap_library_writer(tmp_path: Path) -> None:
+    """The same records through mcap's Writer and through ours read back identically."""
+    from mcap.writer import Writer  # noqa: PLC0415
+
+    from recorder.mcap_chunks import ChunkWriter  # noqa: PLC0415
+
+    rng = np.random.default_rng(3)
+    messages = [
+        (int(c), int(t), rng.bytes(int(n)))
+        for c, t, n in zip(
+            rng.integers(1, 3, 500),
+            np.sort(rng.integers(0, 10**9, 500)),
+            rng.integers(0, 300, 500),
+            strict=True,
+        )
+    ]
+    outputs = []
+    for kind in ("library", "ours"):
+        path = tmp_path / f"{kind}.mcap"
+        with open(path, "wb") as f:
+            w = Writer(f, chunk_size=4096) if kind == "library" else ChunkWriter(f, chunk_size=4096)
+            w.start(profile="ros2", library="test")
+            s = w.register_schema(name="s", encoding="ros2msg", data=b"int32 a\n")
+            for topic in ("/a", "/b"):
+                w.register_channel(topic=topic, message_encoding="cdr", schema_id=s)
+            w.add_metadata("m", {"k": "v"})
+            for c, t, data in messages:
+                if kind == "library":
+                    w.add_message(channel_id=c, log_time=t, publish_time=t, data=data)
+                else:
+                    w.add_message(c, t, data)  # type: ignore[call-arg]
+            w.add_attachment(create_time=1, log_time=2, name="x", media_type="t", data=b"xyz")
+            w.finish()
+        with open(path, "rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            summary = reader.get_summary()
+            assert summary is not None and summary.statistics is not None
+            got = [(ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages()]
+            meta = [(m.name, m.metadata) for m in reader.iter_metadata()]
+            att = [(a.name, a.data) for a in reader.iter_attachments()]
+            outputs.append((got, meta, att, summary.statistics.channel_message_counts))
+    assert outputs[0] == outputs[1]
+    assert len(outputs[1][0]) == 500
