@@ -43,6 +43,8 @@ def test_default_model_derived_values(model: RobotModel) -> None:
     assert model.reach_m == pytest.approx(reach)
     assert model.span_m == pytest.approx(2 * (reach + model.hook_extension_m))
     assert model.weight_n == pytest.approx(2.6 * 9.80665)
+    assert model.body_mass_kg == pytest.approx(2.6 - 6 * sum(model.link_masses_kg))
+    assert 0 < model.body_mass_kg < model.mass_kg
     assert sorted(UPPER_LEGS + LOWER_LEGS) == list(range(N_LEGS))
 
 
@@ -200,6 +202,9 @@ def test_geometry_error_is_an_asterisk_error() -> None:
         {"hook_sides": (1, 1, 1)},
         {"joint_min_rad": (1.0, 0.0, 0.0), "joint_max_rad": (0.0, 1.0, 1.0)},
         {"upper_rung_end_height_m": 10.0},
+        {"link_masses_kg": (0.1, -0.01, 0.0)},
+        {"link_masses_kg": (0.2, 0.2, 0.1)},  # six legs heavier than the robot
+        {"link_masses_kg": (0.1, 0.1)},
     ],
 )
 def test_replace_validates(model: RobotModel, changes: dict) -> None:
