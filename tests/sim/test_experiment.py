@@ -137,3 +137,8 @@ def test_cli_sim_bad_input(
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_settling_can_be_skipped(model: RobotModel) -> None:
+    run = simulate(model, make_controller("proposed", model), hold(0.2), settle_s=0.0)
+    assert run.summary["fell"] is False and run.summary["ticks"] == 11
