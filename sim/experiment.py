@@ -141,7 +141,9 @@ def settle_hanging(backend: SimBackend, settle_s: float) -> float:
     """
     backend.settle(settle_s)
     truth = backend.truth()
-    if math.degrees(truth.tilt_rad) > FallDetector.max_tilt_deg or not np.any(truth.hook_rung >= 0):
+    # Before any physics step the hooks are clear of their rungs (no contact yet).
+    unhooked = settle_s > 0 and not np.any(truth.hook_rung >= 0)
+    if math.degrees(truth.tilt_rad) > FallDetector.max_tilt_deg or unhooked:
         raise SetupError(
             f"the robot did not stay hooked in the start posture (tilt "
             f"{math.degrees(truth.tilt_rad):.0f} deg, hooks on rungs {truth.hook_rung.tolist()})",
