@@ -30,6 +30,7 @@ __all__ = [
     "RobotModel",
     "default_model",
     "load_model",
+    "model_from_text",
     "model_from_toml",
 ]
 
@@ -267,6 +268,11 @@ def load_model(path: str | Path | None = None) -> RobotModel:
             raise GeometryError(
                 f"cannot read geometry file {where}: {err.strerror}", "check the path"
             ) from err
+    return model_from_text(text, where)
+
+
+def model_from_text(text: str, where: str = "geometry") -> RobotModel:
+    """Parse geometry TOML text (a file, or a log's ``geometry.toml`` attachment)."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -19,10 +19,17 @@ from asterisk_logs.analysis.forces import horizontal_forces
 from asterisk_logs.controllers.base import ControllerParams, ControllerState
 from asterisk_logs.errors import MeasurementError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, UPPER_LEGS, RobotModel
-from asterisk_logs.kinematics import FloatArray, kinematics
+from asterisk_logs.kinematics import BoolArray, FloatArray, kinematics
 from asterisk_logs.legmath import Flat, all_finite
 
-__all__ = ["FootSpaceController", "Measurement", "TickUpdate", "Update", "force_margin_eq5"]
+__all__ = [
+    "FootSpaceController",
+    "Measurement",
+    "TickUpdate",
+    "Update",
+    "force_margin_eq5",
+    "leg_sum",
+]
 
 
 def force_margin_eq5(s_z: FloatArray, e_x: FloatArray, r_sq: FloatArray | float) -> FloatArray:
@@ -81,7 +88,7 @@ class Update:
     s_x: FloatArray
     s_z: FloatArray
     f_m: FloatArray
-    e_zsum: float
+    e_zsum: FloatArray | float
     p_ave: FloatArray
 
 
@@ -150,8 +157,14 @@ class FootSpaceController:
         self._state = state
 
     # --------------------------------------------------------------- step
-    def update(self, m: Measurement, d_move: float, z_ref: float) -> Update:
-        """New commanded foot positions from one tick's measurement (subclasses)."""
+    def update(
+        self, m: Measurement, d_move: FloatArray | float, z_ref: FloatArray | float
+    ) -> Update:
+        """New commanded foot positions from one tick's measurement (subclasses).
+
+        Written with elementwise numpy, it also serves forced replay on many ticks at once
+        (:meth:`forced`): every array then has leading dimensions (T, ...).
+        """
         raise NotImplementedError
 
     def fused_update(
@@ -212,6 +225,49 @@ class FootSpaceController:
         self._z_ref = z_ref
         self._tick += 1
         return self._state.q_cmd
+
+    def forced(
+        self, q: FloatArray, p_d_prev: FloatArray, z_ref_prev: FloatArray, d_move: FloatArray
+    ) -> FloatArray:
+        """Forced replay, vectorised: the one-step response to many logged situations at once.
+
+        For each tick t: the controller as it was after tick t-1 (commanded feet ``p_d_prev``
+        (T, 6, 3), reference ``z_ref_prev`` (T,)) is given the measured angles ``q`` (T, 6, 3) and
+        ``d_move`` (T,). Returns the (T, STATE_SIZE) state buffers in STATE_LAYOUT order plus
+        e_zsum and z_ref as the last two columns. The same step methods as :meth:`step`, on
+        arrays; the kinematics is numpy's (last-bit differences from the float path).
+        """
+        k = self._k
+        q = np.asarray(q, dtype=np.float64)
+        p, s_d = k.feet_and_supporting(q)
+        e = p_d_prev - p
+        m = Measurement(
+            p_x=p[..., 0],
+            p_y=p[..., 1],
+            p_z=p[..., 2],
+            e_x=e[..., 0],
+            e_z=e[..., 2],
+            s_d=s_d,
+            p_dx=p_d_prev[..., 0],
+            p_dz=p_d_prev[..., 2],
+        )
+        z_ref = z_ref_prev + d_move
+        u = self.update(m, d_move, z_ref)
+        target = np.array(p_d_prev)
+        target[..., 0] = u.p_dx
+        target[..., 2] = u.p_dz
+        sol = k.inverse(target, q[..., 0])
+        reachable = sol.reachable
+        target = np.where(reachable[..., None], target, k.forward(sol.q))
+        n = q.shape[0]
+        e_norm = np.sqrt(e[..., 0] * e[..., 0] + e[..., 2] * e[..., 2])
+        parts = [p, target, e, sol.q, s_d, e_norm, u.s_x, u.s_z, u.f_m, u.p_ave]
+        flat = [np.broadcast_to(a, (n, *np.shape(a)[1:])).reshape(n, -1) for a in parts]
+        flat.append(reachable.astype(np.float64))
+        flat.append(np.broadcast_to(np.asarray(u.e_zsum), (n,))[:, None])
+        flat.append(np.broadcast_to(z_ref, (n,))[:, None])
+        out: FloatArray = np.concatenate(flat, axis=1)
+        return out
 
     def _numpy_update(  # noqa: PLR0917 (internal)
         self, feet: Flat, support: Flat, e: Flat, p_d: Flat, d_move: float, z_ref: float
@@ -290,18 +346,41 @@ class FootSpaceController:
     def group_average(
         self, values: FloatArray, weights: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        """Mean of ``values`` over the legs with weight > 0, per rung group.
+        """Mean of ``values`` over the legs with weight > 0, per rung group (any leading dims).
 
-        Returns ((2,) upper/lower means, (6,) each leg's group mean). A group with no such leg
-        falls back to the mean over all its legs (they hold the same rung).
+        Returns ((..., 2) upper/lower means, (..., 6) each leg's group mean). A group with no such
+        leg falls back to the mean over all its legs (they hold the same rung). Sums run in leg
+        order (:func:`leg_sum`), as in :meth:`group_means`.
         """
-        out = np.array(self.group_means(values.tolist(), weights.tolist()))
-        return out, out[self._leg_group]
+        means = []
+        for legs in self._group_legs:
+            idx = list(legs)
+            v = values[..., idx]
+            chosen = weights[..., idx] > 0
+            n = np.count_nonzero(chosen, axis=-1)
+            some = leg_sum(v, chosen) / np.maximum(n, 1)
+            means.append(np.where(n > 0, some, leg_sum(v) / len(idx)))
+        out = np.stack(means, axis=-1)
+        return out, out[..., self._leg_group]
 
     def group_means(self, values: list[float], weights: list[float]) -> list[float]:
-        """:meth:`group_average` on floats: [upper mean, lower mean]."""
+        """:meth:`group_average` of one tick on floats: [upper mean, lower mean]."""
         means = []
         for legs in self._group_legs:
             chosen = [values[i] for i in legs if weights[i] > 0] or [values[i] for i in legs]
-            means.append(math.fsum(chosen) / len(chosen))
+            means.append(sum(chosen) / len(chosen))
         return means
+
+
+def leg_sum(values: FloatArray, where: BoolArray | None = None) -> FloatArray:
+    """Sum over the last axis in order, ((v0 + v1) + v2) + ... (masked terms count as 0).
+
+    Written out, not ``np.sum`` (pairwise) or ``math.fsum``: the step's float path adds in the
+    same order, so the float, numpy and vectorised paths give the same bits.
+    """
+    v = values if where is None else np.where(where, values, 0.0)
+    total = v[..., 0]
+    for i in range(1, v.shape[-1]):
+        total = total + v[..., i]
+    out: FloatArray = np.asarray(total)
+    return out

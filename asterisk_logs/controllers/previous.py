@@ -19,6 +19,7 @@ from asterisk_logs.controllers.footspace import (
     Measurement,
     Update,
     force_margin_eq5,
+    leg_sum,
 )
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
@@ -61,29 +62,39 @@ class ThreeLegController(FootSpaceController):
         """p̂_dz3 starts at the measured height of the mid lower foot."""
         return float(p[REFERENCE_LEG, 2])
 
-    def update(self, m: Measurement, d_move: float, z_ref: float) -> Update:
-        """Eqs. (10), (11) in z, (8) in x for legs 1, 3, 5; zero-error following for 0, 2, 4."""
+    def update(
+        self, m: Measurement, d_move: FloatArray | float, z_ref: FloatArray | float
+    ) -> Update:
+        """Eqs. (10), (11) in z, (8) in x for legs 1, 3, 5; zero-error following for 0, 2, 4.
+
+        One tick, or many (every array with the same leading dims).
+        """
         p = self.p
-        track = z_ref - m.p_z[REFERENCE_LEG]  # p̂_dz3 − p_z3
-        p_dz = m.p_dz + d_move + p.K_free * (0.0 - m.e_z)
-        p_dz[REFERENCE_LEG] = m.p_dz[REFERENCE_LEG] + p.K1 * track
+        move = np.asarray(d_move)[..., None]
+        track = np.asarray(z_ref) - m.p_z[..., REFERENCE_LEG]  # p̂_dz3 − p_z3
+        p_dz = m.p_dz + move + p.K_free * (0.0 - m.e_z)
+        p_dz[..., REFERENCE_LEG] = m.p_dz[..., REFERENCE_LEG] + p.K1 * track
         for leg in (1, 5):
-            p_dz[leg] = m.p_dz[leg] + p.K2 * (p.K3 * track - (m.p_dz[leg] - m.p_z[leg]))
+            p_dz[..., leg] = m.p_dz[..., leg] + p.K2 * (
+                p.K3 * track - (m.p_dz[..., leg] - m.p_z[..., leg])
+            )
         on = self.support > 0
         p_dx = np.where(
             on,
             m.p_dx + p.K1x * (self.body_distance_m - m.p_x),
             m.p_dx + p.K_free * (0.0 - m.e_x),
         )
-        f_m = force_margin_eq5(self.support, m.e_x, p.r * p.r)
-        ave_x, _ = self.group_average(m.p_x, self.support)
-        ave_z, _ = self.group_average(m.p_z, self.support)
+        support = np.broadcast_to(self.support, m.e_x.shape)
+        f_m = force_margin_eq5(support, m.e_x, p.r * p.r)
+        ave_x, _ = self.group_average(m.p_x, support)
+        ave_z, _ = self.group_average(m.p_z, support)
+        e_zsum = leg_sum(m.e_z, np.broadcast_to(on, m.e_z.shape))
         return Update(
             p_dx=p_dx,
             p_dz=p_dz,
-            s_x=self.support.copy(),
-            s_z=self.support.copy(),
+            s_x=support.copy(),
+            s_z=support.copy(),
             f_m=f_m,
-            e_zsum=float(m.e_z[on].sum()),
+            e_zsum=e_zsum,
             p_ave=np.stack((ave_x, ave_z), axis=-1),
         )

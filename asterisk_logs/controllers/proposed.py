@@ -20,6 +20,7 @@ from asterisk_logs.controllers.footspace import (
     TickUpdate,
     Update,
     force_margin_eq5,
+    leg_sum,
 )
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
@@ -181,43 +182,42 @@ class ForceDistributionController(FootSpaceController):
         """Eq. (5): f_m = s_z √(r² − e_x²), 0 once |e_x| reaches r (elementwise, any shape)."""
         return force_margin_eq5(s_z, e_x, self._constants().r_sq)
 
-    def load_sum(self, e_z: FloatArray, s_z: FloatArray) -> float:
+    def load_sum(self, e_z: FloatArray, s_z: FloatArray) -> FloatArray:
         """Step 5: e_zsum, the vertical load signal of the whole robot (all legs' e_z)."""
-        return math.fsum(e_z.tolist())
+        return leg_sum(e_z)
 
     def average_positions(
         self, m: Measurement, s_x: FloatArray, s_z: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Step 7: p_ave per rung group: x over legs with s_x = 1, z over legs with s_z > 0.
 
-        Returns (p_ave (2, 2) as (x, z) of the upper and lower group, each leg's group p_ave_x,
-        each leg's group p_ave_z).
+        Returns (p_ave (..., 2, 2) as (x, z) of the upper and lower group, each leg's group
+        p_ave_x, each leg's group p_ave_z).
         """
         ave_x, leg_x = self.group_average(m.p_x, s_x)
         ave_z, leg_z = self.group_average(m.p_z, s_z)
-        p_ave = np.empty((2, 2))
-        p_ave[:, 0] = ave_x
-        p_ave[:, 1] = ave_z
-        return p_ave, leg_x, leg_z
+        return np.stack((ave_x, ave_z), axis=-1), leg_x, leg_z
 
     def z_command(  # noqa: PLR0917 (public signature)
         self,
         m: Measurement,
         s_z: FloatArray,
         f_m: FloatArray,
-        e_zsum: float,
+        e_zsum: FloatArray | float,
         p_ave_z: FloatArray,
-        d_move: float,
+        d_move: FloatArray | float,
     ) -> FloatArray:
-        """Eq. (6) for legs with s_z > 0, eq. (7) for the others."""
+        """Eq. (6) for legs with s_z > 0, eq. (7) for the others (any leading dims)."""
         c = self._constants()
         support = s_z > c.zero
-        total = math.fsum(f_m[support].tolist())
-        # Every supporting leg at its error limit: share the load equally.
-        share = f_m / total if total > 0 else support / max(int(np.count_nonzero(support)), 1)
-        base = m.p_dz + d_move
+        total = leg_sum(f_m, support)[..., None]
+        count = np.count_nonzero(support, axis=-1)[..., None]
+        # Every supporting leg at its error limit (total = 0): share the load equally.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.where(total > 0, f_m / total, support / np.maximum(count, 1))
+        base = m.p_dz + np.asarray(d_move)[..., None]
         # eq6 = p_dz + d_move + K1z (share e_zsum - e_z)
-        eq6 = share * e_zsum
+        eq6 = share * np.asarray(e_zsum)[..., None]
         eq6 -= m.e_z
         eq6 *= c.K1z
         eq6 += base
@@ -246,8 +246,10 @@ class ForceDistributionController(FootSpaceController):
         eq9 += ave
         return np.where(s_x > c.zero, eq8, eq9)
 
-    def update(self, m: Measurement, d_move: float, z_ref: float) -> Update:
-        """IV-C steps 4–8."""
+    def update(
+        self, m: Measurement, d_move: FloatArray | float, z_ref: FloatArray | float
+    ) -> Update:
+        """IV-C steps 4–8 (one tick, or many: every array with the same leading dims)."""
         s_x, s_z = self.support_flags(m.s_d)
         e_zsum = self.load_sum(m.e_z, s_z)
         f_m = self.force_margin(s_z, m.e_x)
@@ -305,13 +307,13 @@ class ForceDistributionController(FootSpaceController):
                         if sc >= best - X_FALLBACK_TIE:
                             s_x[i] = 1.0
         # Step 5 (load_sum).
-        e_zsum = math.fsum(e_z)
+        e_zsum = sum(e_z[1:], e_z[0])  # in leg order, as leg_sum
         # Step 7 (average_positions): each rung group's mean (group_means).
         ave_x = self.group_means(p_x, s_x)
         ave_z = self.group_means(p_z, s_z)
         groups = self._leg_groups
         # Eqs. (6)/(7) (z_command).
-        total = math.fsum([f for f, sz in zip(f_m, s_z, strict=True) if sz > 0.0])
+        total = sum([f for f, sz in zip(f_m, s_z, strict=True) if sz > 0.0])
         # Every supporting leg at its error limit (total = 0): equal shares, as z_command.
         equal = 1.0 / max(sum(sz > 0.0 for sz in s_z), 1) if total <= 0 else 0.0
         d = self.body_distance_m

@@ -1,0 +1,114 @@
+"""Write a replay as a log of the same schema, with provenance, so every tool works on it.
+
+The measurement channels (joint states, /tf, contact forces, events) are copied from the source;
+/controller/state and both /joint_commands channels are the replay's. Metadata: the source's
+run, geometry and sim records, the replay controller, and ``replay`` (source path and sha256,
+controller, overrides, mode); attachments are copied.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from asterisk_logs.controllers.state import ControllerState
+from asterisk_logs.kinematics import kinematics
+from asterisk_logs.log import schema
+from recorder.encode import JointStateEncoder, StateEncoder
+from recorder.record import event_payload
+from recorder.writer import LogWriter
+from replay.replay import ReplayInputs, ReplayResult
+
+__all__ = ["write_replay_log"]
+
+_REPLACED = ("/controller/state", "/joint_commands", "/joint_commands/requested")
+
+
+def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path) -> Path:
+    """Write ``result`` as a log at ``out``; returns the path."""
+    src = inputs.log
+    scan = src._scan
+    ctl = result.controller
+    k = kinematics(inputs.model)
+    state_ch = scan.by_topic()["/controller/state"]
+    raw = np.frombuffer(scan.payload_bytes(state_ch), dtype=schema.CONTROLLER_STATE.dtype)
+    phases, held = raw["phase"], raw["held"]
+    state_enc = StateEncoder()
+    joint_enc = JointStateEncoder()
+    replaced: dict[str, list[tuple[int, bytes]]] = {t: [] for t in _REPLACED}
+    for t, t_ns in enumerate(inputs.log_time_ns.tolist()):
+        state = ControllerState(
+            tick=int(inputs.tick[t]),
+            values=np.array(result.values[t]),
+            f_x1=float(getattr(ctl, "f_x1", 0.0)),
+            f_x2=float(getattr(ctl, "f_x2", 0.0)),
+            e_zsum=float(result.e_zsum[t]),
+            d_move=float(inputs.d_move[t]),
+            z_ref=float(result.z_ref[t]),
+        )
+        q_cmd = state.q_cmd
+        sent = k.clamp(q_cmd)
+        replaced["/controller/state"].append(
+            (t_ns, state_enc.encode(t_ns, state, int(phases[t]), bool(held[t])))
+        )
+        replaced["/joint_commands"].append((t_ns, joint_enc.encode(t_ns, sent, None, None)))
+        replaced["/joint_commands/requested"].append(
+            (t_ns, joint_enc.encode(t_ns, q_cmd, None, None))
+        )
+    out = Path(out)
+    channels = list(scan.channels.values())
+    with LogWriter(out, topics=()) as writer:
+        for ch in channels:
+            sch = ch.schema
+            writer.add_channel(
+                ch.channel.topic,
+                schema_name=sch.name if sch else "",
+                schema_data=sch.data if sch else b"",
+                schema_encoding=sch.encoding if sch else "",
+                message_encoding=ch.channel.message_encoding,
+            )
+        if "/events" not in writer.channels:
+            writer.add_channel("/events")
+        for name, meta in src.metadata.items():
+            if name not in ("controller", "replay"):
+                writer.add_metadata(name, meta)
+        writer.add_metadata(
+            "controller",
+            {
+                "ref": str(result.report["controller"]),
+                "name": ctl.name,
+                "class": f"{type(ctl).__module__}:{type(ctl).__qualname__}",
+                "params": json.dumps(ctl.params.describe()),
+            },
+        )
+        writer.add_metadata(
+            "replay",
+            {
+                "source": str(result.report["source"]),
+                "source_sha256": str(result.report["source_sha256"]),
+                "controller": str(result.report["controller"]),
+                "overrides": json.dumps(result.report["overrides"]),
+                "mode": result.mode,
+                "identical": json.dumps(result.report["identical"]),
+            },
+        )
+        for a in scan.attachments:
+            writer.add_attachment(a.name, a.media_type, bytes(a.data), a.log_time)
+        messages: list[tuple[int, int, str, bytes]] = []
+        for order, ch in enumerate(channels):
+            topic = ch.channel.topic
+            if topic in replaced:
+                messages += [(t, order, topic, p) for t, p in replaced[topic]]
+            else:
+                payloads = scan.payloads(ch)
+                messages += [
+                    (t, order, topic, bytes(p)) for t, p in zip(ch.times, payloads, strict=True)
+                ]
+        first = inputs.log_time_ns[0] if len(inputs.log_time_ns) else 0
+        note = f"replay ({result.mode}) of {result.report['source']} with {ctl.name}"
+        messages.append((int(first), len(channels), "/events", event_payload(int(first), 20, note)))
+        for t, _, topic, payload in sorted(messages, key=lambda m: (m[0], m[1])):
+            writer.write(topic, t, payload)
+    return out

@@ -1,0 +1,283 @@
+"""Replay a log through a controller, possibly modified, and compare it with the log.
+
+* ``free``: the controller starts from the log's first measurement and is fed the logged joint
+  angles and d_move tick after tick, keeping its own memory (p_d, z_ref). The unmodified
+  controller with the logged parameters reproduces every logged state bit for bit.
+* ``forced``: before each tick the controller's memory is set from the logged state of the tick
+  before, so each row is the new controller's one-step answer to the logged situation, with no
+  drift; evaluated vectorised over the whole log (``FootSpaceController.forced``). Its numpy
+  kinematics may differ from the step path in the last bits.
+* ``resim``: the logged scenario re-run closed loop in the simulator with the new controller
+  (see :func:`resimulate`).
+
+The controller's parameters start from those in the log (for names the new controller has), then
+``overrides`` apply. Nothing is executed from the log: the controller reference is only used
+when the user gives none, and it must resolve through the registry like any other.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from asterisk_logs.controllers import make_controller
+from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SIZE, ControllerState
+from asterisk_logs.errors import AsteriskError
+from asterisk_logs.geometry import RobotModel, model_from_text
+from asterisk_logs.kinematics import FloatArray
+from asterisk_logs.log import schema
+from asterisk_logs.log.load import Log, open_log
+
+__all__ = ["ReplayError", "ReplayInputs", "ReplayResult", "load_inputs", "replay"]
+
+MODES = ("free", "forced", "resim")
+#: |Δ| above this counts as a divergence in the report (m, rad, 1).
+DEFAULT_TOLERANCE = 1e-9
+_SCALARS = ("e_zsum", "z_ref")
+
+
+class ReplayError(AsteriskError):
+    """A log cannot be replayed (missing channels, bad controller)."""
+
+
+@dataclass(frozen=True)
+class ReplayInputs:
+    """What replay needs from a log, as arrays (T ticks with a controller state)."""
+
+    log: Log
+    model: RobotModel
+    q: FloatArray  # (T, 6, 3) measured joint angles of those ticks
+    values: FloatArray  # (T, STATE_SIZE) logged state buffers
+    e_zsum: FloatArray
+    z_ref: FloatArray
+    d_move: FloatArray
+    tick: np.ndarray
+    log_time_ns: np.ndarray
+    controller_ref: str
+    params: dict[str, float]
+
+
+def load_inputs(path: str | Path) -> ReplayInputs:
+    """Read the channels and metadata replay needs; :class:`ReplayError` names what is missing."""
+    log = open_log(path, topics=None, strict=True)
+    for topic in ("/joint_states", "/controller/state"):
+        if topic not in log.topics:
+            raise ReplayError(
+                f"{path} has no {topic} channel", "replay needs a log written by asterisk record"
+            )
+    try:
+        model = model_from_text(log.attachment("geometry.toml").decode(), f"{path}:geometry.toml")
+    except KeyError as err:
+        raise ReplayError(f"{path} has no geometry.toml attachment", "record it again") from err
+    meta = log.metadata.get("controller", {})
+    params = {p["name"]: float(p["value"]) for p in json.loads(meta.get("params", "[]"))}
+    state = _raw(log, "/controller/state", schema.CONTROLLER_STATE.dtype)
+    joints = log.frame("/joint_states")
+    times = np.asarray(log._channels["/controller/state"].times, dtype=np.int64)
+    js_times = joints.index.to_numpy()
+    at = np.searchsorted(js_times, times)
+    if np.any(at >= len(js_times)) or np.any(js_times[np.minimum(at, len(js_times) - 1)] != times):
+        raise ReplayError(f"{path}: a controller state has no joint reading", "record it again")
+    q = joints[[f"position/{n}" for n in schema.JOINT_NAMES]].to_numpy()[at].reshape(-1, 6, 3)
+    names = [("e_norm" if n == "E" else n) for n, _ in STATE_LAYOUT]
+    values = np.concatenate([state[n].reshape(len(state), -1) for n in names], axis=1)
+    return ReplayInputs(
+        log=log,
+        model=model,
+        q=q,
+        values=values,
+        e_zsum=state["e_zsum"].copy(),
+        z_ref=state["z_ref"].copy(),
+        d_move=state["d_move"].copy(),
+        tick=state["tick"].astype(np.int64),
+        log_time_ns=times,
+        controller_ref=meta.get("ref", "proposed"),
+        params=params,
+    )
+
+
+def _raw(log: Log, topic: str, dtype: np.dtype[Any]) -> np.ndarray:
+    ch = log._channels[topic]
+    return np.frombuffer(log._scan.payload_bytes(ch), dtype=dtype)
+
+
+def build_controller(
+    inputs: ReplayInputs, reference: str | None, overrides: dict[str, str]
+) -> Controller:
+    """The replay controller: logged parameters it knows, then the user's overrides."""
+    ref = reference or inputs.controller_ref
+    probe = make_controller(ref, inputs.model)
+    known = {d["name"] for d in probe.params.describe()}
+    base: dict[str, float | str] = {k: v for k, v in inputs.params.items() if k in known}
+    base.update(overrides)
+    return make_controller(ref, inputs.model, base)
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """New states beside the logged ones, and the comparison report."""
+
+    mode: str
+    controller: Controller
+    values: FloatArray
+    e_zsum: FloatArray
+    z_ref: FloatArray
+    report: dict[str, Any]
+
+
+def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray, FloatArray]:
+    n = len(inputs.q)
+    values = np.empty((n, STATE_SIZE))
+    e_zsum = np.empty(n)
+    z_ref = np.empty(n)
+    ctl.reset(inputs.q[0])
+    for t in range(n):
+        ctl.step(inputs.q[t], float(inputs.d_move[t]))
+        s = ctl.state
+        values[t] = s.values
+        e_zsum[t] = s.e_zsum
+        z_ref[t] = s.z_ref
+    return values, e_zsum, z_ref
+
+
+def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray, FloatArray]:
+    forced = getattr(ctl, "forced", None)
+    n = len(inputs.q)
+    # Tick 0: from reset, as the recording did.
+    ctl.reset(inputs.q[0])
+    ctl.step(inputs.q[0], float(inputs.d_move[0]))
+    first = ctl.state
+    if n == 1:
+        return first.values[None].copy(), np.array([first.e_zsum]), np.array([first.z_ref])
+    p_d = inputs.values[:-1, 18:36].reshape(-1, 6, 3)
+    if forced is not None:
+        out = forced(inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:])
+        values = np.vstack((first.values, out[:, :STATE_SIZE]))
+        e_zsum = np.concatenate(([first.e_zsum], out[:, STATE_SIZE]))
+        z_ref = np.concatenate(([first.z_ref], out[:, STATE_SIZE + 1]))
+        return values, e_zsum, z_ref
+    # A controller without a vectorised path: restore and step each tick.
+    values = np.empty((n, STATE_SIZE))
+    e_zsum = np.empty(n)
+    z_ref = np.empty(n)
+    values[0], e_zsum[0], z_ref[0] = first.values, first.e_zsum, first.z_ref
+    for t in range(1, n):
+        ctl.restore(_state(inputs, t - 1))
+        ctl.step(inputs.q[t], float(inputs.d_move[t]))
+        values[t], e_zsum[t], z_ref[t] = ctl.state.values, ctl.state.e_zsum, ctl.state.z_ref
+    return values, e_zsum, z_ref
+
+
+def _state(inputs: ReplayInputs, t: int) -> ControllerState:
+    return ControllerState(
+        tick=int(inputs.tick[t]),
+        values=np.array(inputs.values[t]),
+        f_x1=0.0,
+        f_x2=0.0,
+        e_zsum=float(inputs.e_zsum[t]),
+        d_move=float(inputs.d_move[t]),
+        z_ref=float(inputs.z_ref[t]),
+    )
+
+
+def compare(
+    inputs: ReplayInputs,
+    values: FloatArray,
+    e_zsum: FloatArray,
+    z_ref: FloatArray,
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> dict[str, Any]:
+    """Per signal (and leg): max |Δ|, RMS Δ, first tick with |Δ| > tolerance; bit identity."""
+    signals: dict[str, Any] = {}
+    start = 0
+    ticks = inputs.tick
+    for name, shape in STATE_LAYOUT:
+        size = int(np.prod(shape))
+        new = values[:, start : start + size]
+        old = inputs.values[:, start : start + size]
+        start += size
+        signals[name] = _delta(
+            new.reshape(len(new), 6, -1) if shape[0] == 6 else new,
+            old.reshape(len(old), 6, -1) if shape[0] == 6 else old,
+            ticks,
+            tolerance,
+        )
+    signals["e_zsum"] = _delta(e_zsum[:, None], inputs.e_zsum[:, None], ticks, tolerance)
+    signals["z_ref"] = _delta(z_ref[:, None], inputs.z_ref[:, None], ticks, tolerance)
+    identical = (
+        values.tobytes() == inputs.values.tobytes()
+        and e_zsum.tobytes() == inputs.e_zsum.tobytes()
+        and z_ref.tobytes() == inputs.z_ref.tobytes()
+    )
+    return {
+        "identical": bool(identical),
+        "ticks": len(values),
+        "tolerance": tolerance,
+        "signals": signals,
+    }
+
+
+def _delta(new: FloatArray, old: FloatArray, ticks: np.ndarray, tol: float) -> dict[str, Any]:
+    d = np.abs(new - old)
+    d = np.where(np.isnan(d), np.inf, d)
+    flat = d.reshape(len(d), -1)
+    over = np.flatnonzero(flat.max(axis=1) > tol) if len(flat) else np.zeros(0, dtype=int)
+    out: dict[str, Any] = {
+        "max_abs": float(flat.max()) if flat.size else 0.0,
+        "rms": float(np.sqrt(np.mean((new - old) ** 2))) if flat.size else 0.0,
+        "first_divergence_tick": int(ticks[over[0]]) if len(over) else None,
+    }
+    if d.ndim == 3:  # per leg
+        legs = d.reshape(len(d), 6, -1).max(axis=2)
+        out["per_leg"] = {
+            f"leg {i}": {
+                "max_abs": float(legs[:, i].max()) if len(legs) else 0.0,
+                "first_divergence_tick": (
+                    int(ticks[np.flatnonzero(legs[:, i] > tol)[0]])
+                    if np.any(legs[:, i] > tol)
+                    else None
+                ),
+            }
+            for i in range(6)
+        }
+    return out
+
+
+def replay(
+    path: str | Path,
+    reference: str | None = None,
+    overrides: dict[str, str] | None = None,
+    mode: str = "free",
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> ReplayResult:
+    """Replay ``path`` (module docstring) in ``free`` or ``forced`` mode."""
+    if mode not in ("free", "forced"):
+        raise ReplayError(f"mode {mode!r}", "choose free or forced (resim: see resimulate)")
+    inputs = load_inputs(path)
+    ctl = build_controller(inputs, reference, overrides or {})
+    values, e_zsum, z_ref = (_free if mode == "free" else _forced)(inputs, ctl)
+    report = compare(inputs, values, e_zsum, z_ref, tolerance)
+    report |= {
+        "mode": mode,
+        "source": str(path),
+        "source_sha256": sha256(path),
+        "controller": reference or inputs.controller_ref,
+        "params": {d["name"]: d["value"] for d in ctl.params.describe()},
+        "overrides": dict(overrides or {}),
+    }
+    return ReplayResult(mode, ctl, values, e_zsum, z_ref, report)
+
+
+def sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
