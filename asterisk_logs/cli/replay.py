@@ -53,10 +53,9 @@ def run(args: argparse.Namespace) -> int:
 
         inputs = load_inputs(args.log)
         ctl = build_controller(inputs, args.controller, overrides)
-        result = resimulate(inputs, ctl, args.controller or inputs.controller_ref, args.out)
-        print(
-            f"wrote {result.path}: {result.outcome.ticks} ticks ({result.outcome.stop_reason or 'finished'})"
-        )
+        rec = resimulate(inputs, ctl, args.controller or inputs.controller_ref, args.out)
+        reason = rec.outcome.stop_reason or "finished"
+        print(f"wrote {rec.path}: {rec.outcome.ticks} ticks ({reason})")
         return 0
     result = replay(args.log, args.controller, overrides, args.mode, args.tolerance)
     report = result.report
