@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from asterisk_logs import __version__
-from asterisk_logs.cli import analyze, calibrate, controllers, logs, record, replay, sim
+from asterisk_logs.cli import analyze, calibrate, controllers, logs, record, replay, sim, view
 from asterisk_logs.errors import AsteriskError
 
 __all__ = ["main"]
@@ -22,6 +22,7 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "record": record.register,
     "logs": logs.register,
     "replay": replay.register,
+    "view": view.register,
 }
 
 
