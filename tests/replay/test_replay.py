@@ -1,0 +1,136 @@
+"""Replay: bit-identical free replay, divergence reports, forced vs free, resim, bad input."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from asterisk_logs.cli import main
+from asterisk_logs.log.load import open_log
+from recorder.record import RecordResult
+from recorder.writer import LogWriter
+from replay.replay import ReplayError, replay
+
+
+def test_free_replay_of_the_unmodified_controller_is_bit_identical(lift_log: RecordResult) -> None:
+    r = replay(lift_log.path)
+    assert r.report["identical"] is True
+    assert all(s["max_abs"] == 0.0 for s in r.report["signals"].values())
+    again = replay(lift_log.path)
+    assert again.values.tobytes() == r.values.tobytes()  # determinism, run to run
+
+
+def test_a_changed_gain_changes_the_output_and_the_report_says_where(
+    lift_log: RecordResult,
+) -> None:
+    r = replay(lift_log.path, overrides={"K1z": "0.3"})
+    assert r.report["identical"] is False
+    sig = r.report["signals"]
+    assert sig["p"]["max_abs"] == 0.0  # the measurements are the log's
+    assert sig["p_d"]["max_abs"] > 1e-4 and sig["p_d"]["first_divergence_tick"] == 1
+    per_leg = sig["p_d"]["per_leg"]
+    supporting = [leg for leg, s in per_leg.items() if s["first_divergence_tick"] is not None]
+    assert "leg 1" in supporting and "leg 5" in supporting
+    assert r.report["params"]["K1z"] == 0.3 and r.report["overrides"] == {"K1z": "0.3"}
+
+
+def test_forced_and_free_agree_on_the_first_ticks(lift_log: RecordResult) -> None:
+    free = replay(lift_log.path, overrides={"K1z": "0.3"})
+    forced = replay(lift_log.path, mode="forced", overrides={"K1z": "0.3"})
+    np.testing.assert_array_equal(forced.values[0], free.values[0])  # both from reset
+    # tick 1: both start from the same memory (the logged tick 0 equals the replayed one)
+    np.testing.assert_allclose(forced.values[1], free.values[1], rtol=0, atol=1e-12)
+    assert not np.allclose(forced.values[-1], free.values[-1], atol=1e-9)  # free drifts
+
+
+def test_forced_replay_of_the_unmodified_controller_matches_the_log(lift_log: RecordResult) -> None:
+    r = replay(lift_log.path, mode="forced")
+    assert all(s["max_abs"] < 1e-12 for s in r.report["signals"].values())
+
+
+def test_replay_cli_writes_a_log_and_a_report(
+    lift_log: RecordResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, report = tmp_path / "replayed.mcap", tmp_path / "report.json"
+    argv = ["replay", str(lift_log.path), "--set", "K1z=0.3", "--out", str(out)]
+    assert main([*argv, "--report", str(report)]) == 0
+    assert "differs" in capsys.readouterr().out
+    data = json.loads(report.read_text())
+    assert data["identical"] is False
+    assert data["signals"]["p_d"]["first_divergence_tick"] == 1
+    log = open_log(out, strict=True)
+    assert log.metadata["replay"]["mode"] == "free"
+    assert len(log.metadata["replay"]["source_sha256"]) == 64
+    new = log.frame("/controller/state")
+    assert len(new) == len(open_log(lift_log.path).frame("/controller/state"))
+    # a replay of the replayed log with its own parameters reproduces it
+    assert main(["replay", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["identical"] is True
+
+
+def test_resim_runs_a_new_experiment(lift_log: RecordResult, tmp_path: Path) -> None:
+    out = tmp_path / "resim.mcap"
+    assert (
+        main(
+            ["replay", str(lift_log.path), "--mode", "resim", "--set", "K1z=0.3", "--out", str(out)]
+        )
+        == 0
+    )
+    log = open_log(out, strict=True)
+    params = json.loads(log.metadata["controller"]["params"])
+    assert {p["name"]: p["value"] for p in params}["K1z"] == 0.3
+    assert len(log.frame("/controller/state")) == len(
+        open_log(lift_log.path).frame("/joint_states")
+    )
+
+
+def test_user_controller_from_a_file(lift_log: RecordResult, tmp_path: Path) -> None:
+    user = tmp_path / "mine.py"
+    user.write_text(
+        textwrap.dedent("""
+        from asterisk_logs.controllers import ForceDistributionController
+
+        class Halved(ForceDistributionController):
+            def force_margin(self, s_z, e_x):
+                return 0.5 * super().force_margin(s_z, e_x)
+    """)
+    )
+    r = replay(lift_log.path, reference=f"{user}:Halved")
+    assert r.report["signals"]["f_m"]["max_abs"] > 0
+    forced = replay(lift_log.path, reference=f"{user}:Halved", mode="forced")
+    logged = replay(lift_log.path, mode="forced")
+    np.testing.assert_allclose(
+        forced.values[1:, 102:108] * 2, logged.values[1:, 102:108], rtol=1e-12, atol=1e-15
+    )
+
+
+@pytest.mark.parametrize(
+    ("ref", "message"),
+    [
+        ("no_such_module:Foo", "no_such_module"),
+        ("asterisk_logs.controllers:NoSuchClass", "NoSuchClass"),
+        ("asterisk_logs.geometry:RobotModel", "RobotModel"),
+    ],
+)
+def test_bad_controller_spec_exits_2(
+    lift_log: RecordResult, ref: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["replay", str(lift_log.path), "--controller", ref]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_a_log_without_the_needed_channels_exits_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "empty.mcap"
+    with LogWriter(path, topics=("/joint_states",)) as w:
+        w.add_metadata("schema", {"version": "1.0"})
+    with pytest.raises(ReplayError, match="/controller/state"):
+        replay(path)
+    assert main(["replay", str(path)]) == 2
+    assert "/controller/state" in capsys.readouterr().err

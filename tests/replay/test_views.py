@@ -1,0 +1,85 @@
+"""asterisk view: the .rrd holds the expected entities with the log's values; rerun verifies it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from asterisk_logs.cli import main
+from asterisk_logs.cli.view import rerun_cli
+from asterisk_logs.log.load import open_log
+from recorder.record import RecordResult
+
+
+def _scalars(rrd: Path) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {}
+    for chunk in rr.chunk.RrdReader(str(rrd)).stream():
+        batch = chunk.to_record_batch()
+        if "Scalars:scalars" in batch.schema.names:
+            values = batch.column("Scalars:scalars").to_pylist()
+            out.setdefault(chunk.entity_path, []).extend(v[0] for v in values)
+    return out
+
+
+def _entities(rrd: Path) -> set[str]:
+    return {chunk.entity_path for chunk in rr.chunk.RrdReader(str(rrd)).stream()}
+
+
+def test_view_saves_the_paper_figures_for_every_run(
+    lift_log: RecordResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    replayed = tmp_path / "k1z.mcap"
+    assert main(["replay", str(lift_log.path), "--set", "K1z=0.3", "--out", str(replayed)]) == 0
+    rrd = tmp_path / "both.rrd"
+    assert main(["view", str(lift_log.path), str(replayed), "--save", str(rrd)]) == 0
+    assert str(rrd) in capsys.readouterr().out
+    scalars = _scalars(rrd)
+    state = open_log(lift_log.path).frame("/controller/state")
+    for fig, column in (("fig8", "f_m"), ("fig9", "e_norm"), ("fig10", "e_z")):
+        for leg in range(6):
+            got = scalars[f"/{fig}/lift/leg{leg}"]
+            np.testing.assert_array_equal(got, state[f"{column}/leg{leg}"].to_numpy())
+            assert f"/{fig}/k1z/leg{leg}" in scalars  # the second run, overlaid
+    entities = _entities(rrd)
+    for path in (
+        "/world/rungs",
+        "/world/lift/legs",
+        "/world/lift/feet/actual",
+        "/world/lift/feet/commanded",
+        "/world/lift/forces",
+        "/world/lift/supporting_direction",
+        "/events/lift",
+        "/forces/lift/leg3/true_z",
+        "/support/s_z/lift/leg0",
+        "/joints/lift/leg0/j2/measured",
+        "/joints/lift/leg0/j2/commanded",
+    ):
+        assert path in entities, path
+    verify = subprocess.run(
+        [rerun_cli(), "rrd", "verify", str(rrd)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+        check=False,
+    )
+    assert verify.returncode == 0, verify.stderr
+
+
+def test_view_time_window(lift_log: RecordResult, tmp_path: Path) -> None:
+    rrd = tmp_path / "part.rrd"
+    assert (
+        main(["view", str(lift_log.path), "--start", "0.5", "--end", "1.0", "--save", str(rrd)])
+        == 0
+    )
+    assert 27 <= len(_scalars(rrd)["/fig9/lift/leg3"]) <= 30
+
+
+def test_view_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["view", str(tmp_path / "missing.mcap")]) == 2
+    assert "cannot read" in capsys.readouterr().err
