@@ -92,6 +92,15 @@ class TickKinematics:
             out += (l2 * sin(q2) + l3 * sin(q23), j1_y + a * sin(psi), j1_z + a * cos(psi))
         return out
 
+    def foot(self, leg: int, q: Flat) -> Flat:
+        """Foot position (3) [m] of one leg from the 18 angles."""
+        phi, j1_y, j1_z, _ = self._legs[leg]
+        q1, q2, q3 = q[3 * leg : 3 * leg + 3]
+        psi = phi + q1
+        q23 = q2 + q3
+        a = self._l1 + self._l2 * cos(q2) + self._l3 * cos(q23)
+        return [self._l2 * sin(q2) + self._l3 * sin(q23), j1_y + a * sin(psi), j1_z + a * cos(psi)]
+
     def inverse(self, targets: Flat, q1_ref: Flat) -> tuple[Flat, Flat]:
         """Clamped joint angles (18) for foot targets (18), and per leg reachable (6: 1.0/0.0).
 

@@ -17,6 +17,7 @@ when the user gives none, and it must resolve through the registry like any othe
 
 from __future__ import annotations
 
+import array
 import hashlib
 import json
 from dataclasses import dataclass
@@ -133,17 +134,30 @@ class ReplayResult:
 
 def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray, FloatArray]:
     n = len(inputs.q)
-    values = np.empty((n, STATE_SIZE))
-    e_zsum = np.empty(n)
-    z_ref = np.empty(n)
     ctl.reset(inputs.q[0])
-    for t in range(n):
-        ctl.step(inputs.q[t], float(inputs.d_move[t]))
-        s = ctl.state
-        values[t] = s.values
-        e_zsum[t] = s.e_zsum
-        z_ref[t] = s.z_ref
-    return values, e_zsum, z_ref
+    advance = getattr(ctl, "advance", None)
+    if advance is None:  # a Controller that is not a FootSpaceController: the protocol's step()
+        values = np.empty((n, STATE_SIZE))
+        e_zsum = np.empty(n)
+        z_ref = np.empty(n)
+        for t in range(n):
+            ctl.step(inputs.q[t], float(inputs.d_move[t]))
+            values[t], e_zsum[t], z_ref[t] = ctl.state.values, ctl.state.e_zsum, ctl.state.z_ref
+        return values, e_zsum, z_ref
+    # The step's own float path, the angles flattened once, the results gathered in one buffer.
+    flat = array.array("d")
+    sums: list[float] = []
+    refs: list[float] = []
+    for q, d_move in zip(inputs.q.reshape(n, -1).tolist(), inputs.d_move.tolist(), strict=True):
+        v, s, r = advance(q, d_move)
+        flat.extend(v)
+        sums.append(s)
+        refs.append(r)
+    return (
+        np.frombuffer(flat, dtype=np.float64).reshape(n, STATE_SIZE),
+        np.array(sums),
+        np.array(refs),
+    )
 
 
 def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -169,7 +169,7 @@ def _send_run(
     chain = _world(pos, rot, kin.joint_positions(q))  # (T, 6, 4, 3)
     j1 = chain[:, :, 0]
     n = len(q)
-    strips = [*(chain[t, i] for t in range(n) for i in range(6))]
+    strips = chain.reshape(-1, 4, 3).astype(np.float32)  # one ndarray: rerun's fast path
     rr.send_columns(
         f"/world/{run}/legs",
         indexes=jidx,
@@ -182,7 +182,7 @@ def _send_run(
     rr.send_columns(
         f"/world/{run}/body",
         indexes=jidx,
-        columns=rr.LineStrips3D.columns(strips=list(body)).partition([1] * n),
+        columns=rr.LineStrips3D.columns(strips=body.astype(np.float32)).partition([1] * n),
         recording=rec,
     )
     feet = chain[:, :, 3]

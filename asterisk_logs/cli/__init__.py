@@ -8,7 +8,17 @@ import sys
 from collections.abc import Callable, Sequence
 
 from asterisk_logs import __version__
-from asterisk_logs.cli import analyze, calibrate, controllers, logs, record, replay, sim, view
+from asterisk_logs.cli import (
+    analyze,
+    calibrate,
+    controllers,
+    demo,
+    logs,
+    record,
+    replay,
+    sim,
+    view,
+)
 from asterisk_logs.errors import AsteriskError
 
 __all__ = ["main"]
@@ -23,6 +33,7 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "logs": logs.register,
     "replay": replay.register,
     "view": view.register,
+    "demo": demo.register,
 }
 
 

@@ -183,14 +183,31 @@ class FootSpaceController:
         q = np.asarray(q_measured, dtype=np.float64)
         if q.shape != (N_LEGS, N_JOINTS):
             raise ValueError(f"q_measured must have shape (6, 3), got {q.shape}")
-        q_flat: Flat = q.ravel().tolist()
+        if not self._p_d_flat:
+            self.reset(q)
+        values, e_zsum, z_ref = self.advance(q.ravel().tolist(), d_move)
+        self._state = ControllerState(
+            tick=self._tick - 1,
+            values=np.array(values),
+            f_x1=self.f_x1,
+            f_x2=self.f_x2,
+            e_zsum=e_zsum,
+            d_move=float(d_move),
+            z_ref=z_ref,
+        )
+        return self._state.q_cmd
+
+    def advance(self, q_flat: Flat, d_move: float) -> tuple[Flat, float, float]:
+        """:meth:`step` on a flat list of the 18 angles, returning the state as floats.
+
+        Returns (the tick's STATE_LAYOUT buffer as a list, e_zsum, z_ref); :attr:`state` is not
+        updated. The controller must have been reset. Free replay calls this directly.
+        """
         if not (all_finite(q_flat) and math.isfinite(d_move)):
             raise MeasurementError(
                 f"tick {self._tick}: non-finite input ({_first_bad(q_flat)}, d_move = {d_move})",
                 "pass only fresh, valid readings to step(); hold the last command otherwise",
             )
-        if not self._p_d_flat:
-            self.reset(q)
         tk = self._k.tick
         # IV-C steps 2, 3, 5: foot positions, errors and supporting directions from the angles.
         feet, support = tk.forward(q_flat)
@@ -216,15 +233,28 @@ class FootSpaceController:
         q_cmd, reachable = tk.inverse(target, q_flat[0::3])
         if not all(reachable):
             # Anti-windup: command what the leg can reach, not a target that runs away.
-            reached = tk.feet(q_cmd)
             for leg, ok in enumerate(reachable):
                 if not ok:
-                    target[3 * leg : 3 * leg + 3] = reached[3 * leg : 3 * leg + 3]
-        self._state = self._record(feet, target, e, support, u, q_cmd, reachable, d_move, z_ref)
+                    target[3 * leg : 3 * leg + 3] = tk.foot(leg, q_cmd)
+        # E = √(e_x² + e_z²) written out (not hypot), so numpy gives the same bits.
+        e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
+        values = [
+            *feet,
+            *target,
+            *e,
+            *q_cmd,
+            *support,
+            *e_mag,
+            *u.s_x,
+            *u.s_z,
+            *u.f_m,
+            *u.p_ave,
+            *reachable,
+        ]
         self._p_d_flat = target
         self._z_ref = z_ref
         self._tick += 1
-        return self._state.q_cmd
+        return values, float(u.e_zsum), z_ref
 
     def forced(
         self, q: FloatArray, p_d_prev: FloatArray, z_ref_prev: FloatArray, d_move: FloatArray
@@ -300,46 +330,6 @@ class FootSpaceController:
             f_m=flat(u.f_m),
             e_zsum=float(u.e_zsum),
             p_ave=flat(np.asarray(u.p_ave, dtype=np.float64).reshape(4), 4),
-        )
-
-    def _record(  # noqa: PLR0917 (internal)
-        self,
-        feet: Flat,
-        target: Flat,
-        e: Flat,
-        support: Flat,
-        u: TickUpdate,
-        q_cmd: Flat,
-        reachable: Flat,
-        d_move: float,
-        z_ref: float,
-    ) -> ControllerState:
-        """The tick's record: one buffer in STATE_LAYOUT order (one numpy call)."""
-        # E = √(e_x² + e_z²) written out (not hypot), so numpy gives the same bits.
-        e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
-        values = np.array(
-            [
-                *feet,
-                *target,
-                *e,
-                *q_cmd,
-                *support,
-                *e_mag,
-                *u.s_x,
-                *u.s_z,
-                *u.f_m,
-                *u.p_ave,
-                *reachable,
-            ]
-        )
-        return ControllerState(
-            tick=self._tick,
-            values=values,
-            f_x1=self.f_x1,
-            f_x2=self.f_x2,
-            e_zsum=u.e_zsum,
-            d_move=float(d_move),
-            z_ref=z_ref,
         )
 
     # ------------------------------------------------------ shared pieces

@@ -83,3 +83,11 @@ def test_view_time_window(lift_log: RecordResult, tmp_path: Path) -> None:
 def test_view_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["view", str(tmp_path / "missing.mcap")]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_demo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "identical = False" in out and f"rerun {tmp_path / 'demo.rrd'}" in out
+    entities = _entities(tmp_path / "demo.rrd")
+    assert "/fig8/paper-lift/leg0" in entities and "/fig8/paper-lift-K1z0_3/leg0" in entities

@@ -1,0 +1,78 @@
+"""``asterisk demo``: the whole loop on the simulator, in one command.
+
+Records the paper's lift (IV-D) with the proposed controller, replays the log through the same
+controller with a changed gain, and writes one Rerun recording with both runs overlaid.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from asterisk_logs.cli.common import verb_parser
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``demo`` verb."""
+    p = verb_parser(
+        sub,
+        "demo",
+        "record the paper's lift, replay it with a changed gain, view both in Rerun",
+        "asterisk demo --out asterisk-demo --set K1z=0.3",
+    )
+    p.add_argument("--out", default="asterisk-demo", metavar="DIR", help="where to write")
+    p.add_argument(
+        "--set", default="K1z=0.3", metavar="NAME=VALUE", help="the changed gain (default K1z=0.3)"
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``asterisk demo``."""
+    from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
+    from asterisk_logs.geometry import default_model  # noqa: PLC0415
+    from asterisk_logs.log.load import open_log  # noqa: PLC0415
+    from asterisk_logs.scenarios import make_scenario  # noqa: PLC0415
+    from recorder.record import record_sim  # noqa: PLC0415
+    from replay.output import write_replay_log  # noqa: PLC0415
+    from replay.replay import load_inputs, replay  # noqa: PLC0415
+    from replay.views import build_recording  # noqa: PLC0415
+
+    overrides = parse_overrides([args.set])
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    model = default_model()
+    ctl = make_controller("proposed", model)
+    original = out / "paper-lift.mcap"
+    rec = record_sim(model, ctl, "proposed", make_scenario("paper-lift", ctl, 0.3), original)
+    print(
+        f"1. recorded {original}: {rec.outcome.ticks} ticks, body rose "
+        f"{(rec.summary['rise_m'] or 0) * 1e3:.1f} mm"
+    )
+    changed = "_".join(f"{k}{v}" for k, v in overrides.items())
+    replayed = out / f"paper-lift-{changed}.mcap"
+    result = replay(original, overrides=overrides)
+    write_replay_log(load_inputs(original), result, replayed)
+    sig = result.report["signals"]
+    print(
+        f"2. replayed it with {args.set} into {replayed}: identical = "
+        f"{result.report['identical']}; p_d differs by up to {sig['p_d']['max_abs'] * 1e3:.2f} mm "
+        f"from tick {sig['p_d']['first_divergence_tick']}, peak E "
+        f"{result.values[:, 84:90].max() * 1e3:.1f} mm vs {rec_peak(original):.1f} mm logged"
+    )
+    rrd = out / "demo.rrd"
+    recording, bp = build_recording([original, replayed], [open_log(original), open_log(replayed)])
+    recording.save(rrd, default_blueprint=bp)
+    print(f"3. wrote {rrd} with both runs overlaid (Fig. 8-10, the robot in 3D)")
+    print(f"   open it with: rerun {rrd}")
+    return 0
+
+
+def rec_peak(path: Path) -> float:
+    """Peak E over all legs of a log [mm]."""
+    from asterisk_logs.log.load import open_log  # noqa: PLC0415
+
+    state = open_log(path).frame("/controller/state")
+    return float(state.filter(like="e_norm/").to_numpy().max() * 1e3)
