@@ -216,6 +216,18 @@ class Kinematics:
         sp, cp, _, _, _, _, a, b = self._planar(np.asarray(q, dtype=np.float64))
         return self._foot(sp, cp, a, b)
 
+    def forward_legs(self, q: FloatArray, legs: IntArray) -> FloatArray:
+        """Foot positions (N, 3) of single legs: joint angles ``q`` (N, 3) of legs ``legs`` (N,)."""
+        q2 = q[:, 1]
+        sp, cp, _, _, _, _, a, b = _fk_terms(
+            self.phi[legs] + q[:, 0], q2, q2 + q[:, 2], self.l1, self.l2, self.l3
+        )
+        out = np.empty((len(legs), 3))
+        out[:, 0] = b
+        out[:, 1] = self.j1_y[legs] + a * sp
+        out[:, 2] = self.j1_z[legs] + a * cp
+        return out
+
     def joint_positions(self, q: FloatArray) -> FloatArray:
         """Positions of J1, J2, J3 and the foot, shape (..., 6, 4, 3) [m], for drawing the legs."""
         q = np.asarray(q, dtype=np.float64)

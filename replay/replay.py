@@ -171,7 +171,10 @@ def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArr
         return first.values[None].copy(), np.array([first.e_zsum]), np.array([first.z_ref])
     p_d = inputs.values[:-1, 18:36].reshape(-1, 6, 3)
     if forced is not None:
-        out = forced(inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:])
+        # The measured feet and supporting directions of each tick are in its logged state.
+        p = inputs.values[1:, 0:18].reshape(-1, 6, 3)
+        s_d = inputs.values[1:, 72:84].reshape(-1, 6, 2)
+        out = forced(inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:], p, s_d)
         values = np.vstack((first.values, out[:, :STATE_SIZE]))
         e_zsum = np.concatenate(([first.e_zsum], out[:, STATE_SIZE]))
         z_ref = np.concatenate(([first.z_ref], out[:, STATE_SIZE + 1]))

@@ -17,6 +17,7 @@ import numpy as np
 
 from asterisk_logs.analysis.forces import horizontal_forces
 from asterisk_logs.controllers.base import ControllerParams, ControllerState
+from asterisk_logs.controllers.state import STATE_SIZE
 from asterisk_logs.errors import MeasurementError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import BoolArray, FloatArray, kinematics
@@ -256,20 +257,29 @@ class FootSpaceController:
         self._tick += 1
         return values, float(u.e_zsum), z_ref
 
-    def forced(
-        self, q: FloatArray, p_d_prev: FloatArray, z_ref_prev: FloatArray, d_move: FloatArray
+    def forced(  # noqa: PLR0917 (arrays of one situation each)
+        self,
+        q: FloatArray,
+        p_d_prev: FloatArray,
+        z_ref_prev: FloatArray,
+        d_move: FloatArray,
+        p: FloatArray | None = None,
+        s_d: FloatArray | None = None,
     ) -> FloatArray:
         """Forced replay, vectorised: the one-step response to many logged situations at once.
 
         For each tick t: the controller as it was after tick t-1 (commanded feet ``p_d_prev``
         (T, 6, 3), reference ``z_ref_prev`` (T,)) is given the measured angles ``q`` (T, 6, 3) and
-        ``d_move`` (T,). Returns the (T, STATE_SIZE) state buffers in STATE_LAYOUT order plus
-        e_zsum and z_ref as the last two columns. The same step methods as :meth:`step`, on
-        arrays; the kinematics is numpy's (last-bit differences from the float path).
+        ``d_move`` (T,). ``p`` (T, 6, 3) and ``s_d`` (T, 6, 2), the measured feet and supporting
+        directions, are computed from ``q`` unless given (replay passes the logged ones: the same
+        model and angles). Returns (T, STATE_SIZE + 2): the state buffers in STATE_LAYOUT order,
+        then e_zsum and z_ref. The same step methods as :meth:`step`, on arrays; the IK is numpy's
+        (last-bit differences from the float path).
         """
         k = self._k
         q = np.asarray(q, dtype=np.float64)
-        p, s_d = k.feet_and_supporting(q)
+        if p is None or s_d is None:
+            p, s_d = k.feet_and_supporting(q)
         e = p_d_prev - p
         m = Measurement(
             p_x=p[..., 0],
@@ -288,15 +298,19 @@ class FootSpaceController:
         target[..., 2] = u.p_dz
         sol = k.inverse(target, q[..., 0])
         reachable = sol.reachable
-        target = np.where(reachable[..., None], target, k.forward(sol.q))
+        ticks, legs = np.nonzero(~reachable)
+        if len(ticks):  # anti-windup: the reached foot, for the clamped legs only
+            target[ticks, legs] = k.forward_legs(sol.q[ticks, legs], legs)
         n = q.shape[0]
+        out = np.empty((n, STATE_SIZE + 2))
+        at = 0
         e_norm = np.sqrt(e[..., 0] * e[..., 0] + e[..., 2] * e[..., 2])
-        parts = [p, target, e, sol.q, s_d, e_norm, u.s_x, u.s_z, u.f_m, u.p_ave]
-        flat = [np.broadcast_to(a, (n, *np.shape(a)[1:])).reshape(n, -1) for a in parts]
-        flat.append(reachable.astype(np.float64))
-        flat.append(np.broadcast_to(np.asarray(u.e_zsum), (n,))[:, None])
-        flat.append(np.broadcast_to(z_ref, (n,))[:, None])
-        out: FloatArray = np.concatenate(flat, axis=1)
+        for part in (p, target, e, sol.q, s_d, e_norm, u.s_x, u.s_z, u.f_m, u.p_ave, reachable):
+            width = int(np.prod(np.shape(part)[1:]))
+            out[:, at : at + width] = np.reshape(part, (n, width))
+            at += width
+        out[:, at] = u.e_zsum
+        out[:, at + 1] = z_ref
         return out
 
     def _numpy_update(  # noqa: PLR0917 (internal)
