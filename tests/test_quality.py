@@ -16,8 +16,8 @@ PACKAGES = ["asterisk_logs", "recorder", "replay", "sim"]
 @pytest.mark.parametrize(
     "cmd",
     [
-        ["ruff", "check", *PACKAGES, "tests", "benchmarks"],
-        ["ruff", "format", "--check", *PACKAGES, "tests", "benchmarks"],
+        ["ruff", "check", *PACKAGES, "tests", "benchmarks", "notebooks"],
+        ["ruff", "format", "--check", *PACKAGES, "tests", "benchmarks", "notebooks"],
         [sys.executable, "-m", "mypy", "--strict", *(f"-p{p}" for p in PACKAGES)],
     ],
     ids=["ruff-check", "ruff-format", "mypy-strict"],
