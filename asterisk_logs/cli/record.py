@@ -45,6 +45,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--out", required=True, metavar="FILE.mcap", help="log file to write")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--view", action="store_true", help="stream the views live to a Rerun viewer (spawned)"
+    )
+    p.add_argument("--view-save", metavar="FILE.rrd", help="stream the live views to a file")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_geometry_option(p)
     p.set_defaults(func=run)
@@ -73,6 +77,24 @@ def run(args: argparse.Namespace) -> int:
         def progress(event: TickEvent) -> None:
             bar.update(1)
 
+    live = None
+    if args.view or args.view_save:
+        import rerun as rr  # noqa: PLC0415
+
+        from replay.live import LiveView  # noqa: PLC0415
+
+        rec = rr.RecordingStream("asterisk-logs")
+        if args.view_save:
+            rec.save(args.view_save)
+        else:
+            rec.spawn()
+        live = LiveView(rec, model, run=out.stem)
+    observers = [o for o in (progress, live) if o is not None]
+
+    def observe(event: TickEvent) -> None:
+        for o in observers:
+            o(event)
+
     result = record_sim(
         model,
         controller,
@@ -82,8 +104,11 @@ def run(args: argparse.Namespace) -> int:
         realistic=args.realistic,
         geometry_path=args.geometry,
         flush_interval_s=args.flush_interval,
-        progress=progress,
+        progress=observe if observers else None,
     )
+    if live is not None:
+        live.flush()
+        live.rec.flush()
     if progress is not None:
         bar.close()
     summary = {"out": str(result.path), **result.summary}

@@ -91,3 +91,13 @@ def test_demo(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "identical = False" in out and f"rerun {tmp_path / 'demo.rrd'}" in out
     entities = _entities(tmp_path / "demo.rrd")
     assert "/fig8/paper-lift/leg0" in entities and "/fig8/paper-lift-K1z0_3/leg0" in entities
+
+
+def test_record_streams_the_live_views_in_batches(tmp_path: Path) -> None:
+    out, rrd = tmp_path / "run.mcap", tmp_path / "live.rrd"
+    argv = ["record", "--scenario", "hold", "--duration", "1", "--out", str(out)]
+    assert main([*argv, "--view-save", str(rrd)]) == 0
+    scalars = _scalars(rrd)
+    state = open_log(out).frame("/controller/state")
+    np.testing.assert_array_equal(scalars["/fig9/run/leg3"], state["e_norm/leg3"].to_numpy())
+    assert "/world/run/legs" in _entities(rrd)
