@@ -4,9 +4,11 @@ Records 10 minutes of ``hold`` in simulation (34,091 ticks), then measures in th
 
 * free replay (the controller stepped tick after tick), as a real-time factor; target >= 500x;
 * forced replay (vectorised one-step responses), as a real-time factor; target >= 10,000x;
-* ``asterisk view`` export (``send_columns`` of every series and the 3D robot, saved to .rrd) per
-  tick, against logging the same time series per tick with ``rr.log`` (what a user would write
-  otherwise; measured on ``--rrlog-ticks`` ticks); target >= 50x faster.
+* ``asterisk view`` export (decoding the frames, ``send_columns`` of every series and of the 3D
+  robot, saving the .rrd) per tick, against logging per tick with ``rr.log`` (what a user would
+  write otherwise; measured on ``--rrlog-ticks`` ticks). The baseline logs only the view's time
+  series (Fig. 8-10, s_z, s_x, the measured joints), not the 3D entities, so the ratio is a lower
+  bound; target >= 50x faster.
 
 Replay times exclude reading the log (reported separately).
 
@@ -17,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -28,11 +32,7 @@ import rerun as rr
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from asterisk_logs.backend import CONTROL_PERIOD_NS
-from asterisk_logs.controllers import make_controller
-from asterisk_logs.geometry import default_model
 from asterisk_logs.log.load import open_log
-from asterisk_logs.scenarios import hold
-from recorder.record import record_sim
 from replay import replay as rp
 from replay.views import LEG_COLORS, build_recording
 
@@ -81,10 +81,12 @@ def main(argv: list[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "ten.mcap"
-        model = default_model()
-        record_sim(
-            model, make_controller("proposed", model), "proposed", hold(args.minutes * 60), path
-        )
+        # Recorded in a child process: replay is measured the way a user runs it, in a fresh one.
+        root = Path(__file__).resolve().parents[1]
+        cmd = [sys.executable, "-m", "asterisk_logs", "record", "--scenario", "hold"]
+        cmd += ["--duration", str(args.minutes * 60), "--out", str(path), "--no-progress"]
+        env = {**os.environ, "PYTHONPATH": str(root)}
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
         t0 = time.perf_counter()
         inputs = rp.load_inputs(path)
         load_s = time.perf_counter() - t0
@@ -102,8 +104,9 @@ def main(argv: list[str] | None = None) -> int:
         rp._forced(inputs, ctl)
         forced_s = time.perf_counter() - t0
 
+        log = open_log(path)  # reading the log is not part of either side of the comparison
         t0 = time.perf_counter()
-        rec, bp = build_recording([path], [open_log(path)])
+        rec, bp = build_recording([path], [log])
         rec.save(Path(tmp) / "view.rrd", default_blueprint=bp)
         view_us = (time.perf_counter() - t0) / ticks * 1e6
         rrlog_us = _rr_log_per_tick(path, min(args.rrlog_ticks, ticks), Path(tmp) / "base.rrd")

@@ -18,6 +18,7 @@ when the user gives none, and it must resolve through the registry like any othe
 from __future__ import annotations
 
 import array
+import gc
 import hashlib
 import json
 from dataclasses import dataclass
@@ -148,11 +149,19 @@ def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray
     flat = array.array("d")
     sums: list[float] = []
     refs: list[float] = []
-    for q, d_move in zip(inputs.q.reshape(n, -1).tolist(), inputs.d_move.tolist(), strict=True):
-        v, s, r = advance(q, d_move)
-        flat.extend(v)
-        sums.append(s)
-        refs.append(r)
+    # The loop allocates only short-lived lists: the cyclic GC would rescan the 18-float rows
+    # of the whole log at every collection for nothing (measured: 385x -> 520x real time).
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for q, d_move in zip(inputs.q.reshape(n, -1).tolist(), inputs.d_move.tolist(), strict=True):
+            v, s, r = advance(q, d_move)
+            flat.extend(v)
+            sums.append(s)
+            refs.append(r)
+    finally:
+        if enabled:
+            gc.enable()
     return (
         np.frombuffer(flat, dtype=np.float64).reshape(n, STATE_SIZE),
         np.array(sums),

@@ -76,6 +76,24 @@ def _series(  # noqa: PLR0917 (one time series)
     )
 
 
+_CACHE: dict[tuple[int, str], pd.DataFrame] = {}
+
+
+def _frame(
+    log: Log, topic: str, start: float | None = None, end: float | None = None
+) -> pd.DataFrame:
+    """A channel's frame, decoded once per log and view build, then windowed."""
+    key = (id(log), topic)
+    frame = _CACHE.get(key)
+    if frame is None:
+        frame = _CACHE[key] = log.frame(topic)
+    if start is None and end is None:
+        return frame
+    t = frame["time_s"]
+    mask = (t >= (-np.inf if start is None else start)) & (t <= (np.inf if end is None else end))
+    return frame[mask.to_numpy()]
+
+
 def _model(log: Log) -> RobotModel:
     return model_from_text(log.attachment("geometry.toml").decode(), f"{log.path}:geometry.toml")
 
@@ -85,7 +103,7 @@ def _body_pose(log: Log, times: np.ndarray) -> tuple[FloatArray, FloatArray]:
     n = len(times)
     if "/tf" not in log.topics:
         return np.zeros((n, 3)), np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-    tf = log.frame("/tf").reindex(times, method="nearest")
+    tf = _frame(log, "/tf").reindex(times, method="nearest")
     pos = tf[["body/x", "body/y", "body/z"]].to_numpy()
     x, y, z, w = (tf[f"body/q{a}"].to_numpy() for a in "xyzw")
     rot = np.empty((n, 3, 3))
@@ -128,7 +146,7 @@ def _world(pos: FloatArray, rot: FloatArray, body_points: FloatArray) -> FloatAr
 def _send_run(
     rec: rr.RecordingStream, run: str, log: Log, start: float | None, end: float | None
 ) -> None:
-    state = log.frame("/controller/state", start, end)
+    state = _frame(log, "/controller/state", start, end)
     idx = _indexes(state)
     for i in range(6):
         color, leg = LEG_COLORS[i], f"leg{i}"
@@ -138,9 +156,9 @@ def _send_run(
         _series(rec, f"/fig10/{run}/{leg}", label, color, idx, state[f"e_z/{leg}"])
         _series(rec, f"/support/s_z/{run}/{leg}", label, color, idx, state[f"s_z/{leg}"])
         _series(rec, f"/support/s_x/{run}/{leg}", label, color, idx, state[f"s_x/{leg}"])
-    joints = log.frame("/joint_states", start, end)
+    joints = _frame(log, "/joint_states", start, end)
     jidx = _indexes(joints, state["tick"].reindex(joints.index, method="nearest").to_numpy())
-    cmds = log.frame("/joint_commands", start, end) if "/joint_commands" in log.topics else None
+    cmds = _frame(log, "/joint_commands", start, end) if "/joint_commands" in log.topics else None
     for i in range(6):
         for k in (1, 2, 3):
             name = f"leg{i}/j{k}"
@@ -222,7 +240,7 @@ def _send_run(
     if "/sim/contact_forces" in log.topics:
         _send_forces(rec, run, log, state, idx, model, start, end)
     if "/events" in log.topics:
-        ev = log.frame("/events", start, end)
+        ev = _frame(log, "/events", start, end)
         if len(ev):
             rr.send_columns(
                 f"/events/{run}",
@@ -245,10 +263,10 @@ def _send_forces(  # noqa: PLR0917 (internal)
     """True hook forces (truth) beside the estimate from the servo position errors."""
     from sim.servo import ServoModel  # noqa: PLC0415
 
-    contact = log.frame("/sim/contact_forces", start, end).reindex(state.index)
-    joints = log.frame("/joint_states").reindex(state.index)
+    contact = _frame(log, "/sim/contact_forces", start, end).reindex(state.index)
+    joints = _frame(log, "/joint_states").reindex(state.index)
     cmds = (
-        log.frame("/joint_commands").reindex(state.index)
+        _frame(log, "/joint_commands").reindex(state.index)
         if "/joint_commands" in log.topics
         else None
     )
@@ -261,7 +279,7 @@ def _send_forces(  # noqa: PLR0917 (internal)
         servo = ServoModel(model.stall_torque_nm)
         tau = np.clip(servo.kp * (goal[:-1] - q[1:]), -servo.stall_torque_nm, servo.stall_torque_nm)
         jac_t = np.swapaxes(k.jacobian(q[1:]), -1, -2)
-        ok = np.linalg.svd(jac_t, compute_uv=False)[..., -1] > 0.02
+        ok = np.abs(np.linalg.det(jac_t)) > 1e-5  # far enough from a stretched leg [m^3]
         safe = np.where(ok[..., None, None], jac_t, np.eye(3))
         f = -np.linalg.solve(safe, tau[..., None])[..., 0]
         est[1:] = np.where(ok[..., None], f, np.nan)
@@ -349,6 +367,9 @@ def build_recording(
             rr.LineStrips3D(_rungs(logs[0], model), radii=model.ladder.rung_diameter_m / 2),
             static=True,
         )
-    for run, log in zip(runs, logs, strict=True):
-        _send_run(rec, run, log, start_s, end_s)
+    try:
+        for run, log in zip(runs, logs, strict=True):
+            _send_run(rec, run, log, start_s, end_s)
+    finally:
+        _CACHE.clear()
     return rec, blueprint(runs)
