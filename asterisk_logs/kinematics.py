@@ -101,7 +101,15 @@ def _supporting_terms(cp: Any, s23: Any, c23: Any, side: Any) -> tuple[Any, Any]
 
 
 def _ik_terms(  # noqa: PLR0917 (flat formula arguments)
-    k: Kinematics, px: Any, py: Any, pz: Any, j1_y: Any, j1_z: Any, phi: Any, ref: Any
+    k: Kinematics,
+    px: Any,
+    py: Any,
+    pz: Any,
+    j1_y: Any,
+    j1_z: Any,
+    phi: Any,
+    ref: Any,
+    with_excess: bool = True,
 ) -> tuple[Any, ...]:
     """Unclamped (q1, q2, q3), in_reach and excess of one target per leg (module docstring)."""
     dy = py - j1_y
@@ -117,18 +125,15 @@ def _ik_terms(  # noqa: PLR0917 (flat formula arguments)
     d2 = a * a + b * b
     c3 = (d2 - k.l2 * k.l2 - k.l3 * k.l3) / (2.0 * k.l2 * k.l3)
     in_reach = abs(c3) <= 1.0
-    dist = np.sqrt(d2)
-    excess = np.maximum(dist - k.reach_max, 0.0) + np.maximum(k.reach_min - dist, 0.0)
+    excess = None
+    if with_excess:
+        dist = np.sqrt(d2)
+        excess = np.maximum(dist - k.reach_max, 0.0) + np.maximum(k.reach_min - dist, 0.0)
     c3 = np.minimum(np.maximum(c3, -1.0), 1.0)
     q3 = k.elbow * np.arccos(c3)
     s3 = k.elbow * np.sqrt(1.0 - c3 * c3)  # sin q3
     q2 = _wrap_any(np.arctan2(b, a) - np.arctan2(k.l3 * s3, k.l2 + k.l3 * c3))
     return q1, q2, q3, in_reach, excess
-
-
-def _clamp_terms(q: Any, lo: Any, hi: Any) -> Any:
-    """A joint angle clamped into [lo, hi] (np.clip for lo <= hi)."""
-    return np.minimum(np.maximum(q, lo), hi)
 
 
 def side_angle_deg(x: FloatArray | float, z: FloatArray | float) -> FloatArray:
@@ -291,26 +296,32 @@ class Kinematics:
         return out
 
     # ----------------------------------------------------------------- inverse
-    def inverse(self, p: FloatArray, q1_ref: FloatArray | None = None) -> IKSolution:
+    def inverse(
+        self, p: FloatArray, q1_ref: FloatArray | None = None, with_excess: bool = True
+    ) -> IKSolution:
         """Joint angles (..., 6, 3) placing the feet at ``p`` (..., 6, 3) [m].
 
         ``q1_ref`` (..., 6) picks the J1 branch (see the module docstring); default: the ladder
         posture. Out-of-reach targets and joint-range violations are clamped and flagged.
+        ``with_excess=False`` skips the distance outside the workspace (``excess_m`` is 0).
         """
         p = np.asarray(p, dtype=np.float64)
         ref = self.q1_ref if q1_ref is None else np.asarray(q1_ref, dtype=np.float64)
-        return self._inverse(p[..., 0], p[..., 1], p[..., 2], ref)
+        return self._inverse(p[..., 0], p[..., 1], p[..., 2], ref, with_excess)
 
     def _inverse(
-        self, px: FloatArray, py: FloatArray, pz: FloatArray, ref: FloatArray
+        self,
+        px: FloatArray,
+        py: FloatArray,
+        pz: FloatArray,
+        ref: FloatArray,
+        with_excess: bool = True,
     ) -> IKSolution:
         q1, q2, q3, in_reach, excess = _ik_terms(
-            self, px, py, pz, self.j1_y, self.j1_z, self.phi, ref
+            self, px, py, pz, self.j1_y, self.j1_z, self.phi, ref, with_excess
         )
         q = np.stack((q1, q2, q3), axis=-1)
-        clamped = np.empty(q.shape)
-        for j in range(N_JOINTS):
-            clamped[..., j] = _clamp_terms(q[..., j], self._q_lo[j], self._q_hi[j])
+        clamped = np.minimum(np.maximum(q, self.q_min), self.q_max)
         # Closed ranges, with round-off of a posture exactly on a limit counted as inside.
         in_range = np.all(
             (q >= self.q_min - RANGE_TOL_RAD) & (q <= self.q_max + RANGE_TOL_RAD), axis=-1
@@ -319,7 +330,7 @@ class Kinematics:
             q=clamped,
             in_reach=np.asarray(in_reach),
             in_range=np.asarray(in_range),
-            excess_m=np.asarray(excess, dtype=np.float64),
+            excess_m=np.asarray(excess if excess is not None else np.zeros_like(q1)),
         )
 
     def clamp(self, q: FloatArray) -> FloatArray:

@@ -39,6 +39,8 @@ from asterisk_logs.log.load import Log, open_log
 __all__ = ["ReplayError", "ReplayInputs", "ReplayResult", "load_inputs", "replay"]
 
 MODES = ("free", "forced", "resim")
+#: Ticks per vectorised block of forced replay: fits the caches (measured best of 256-40,000).
+FORCED_BLOCK = 2048
 #: |Δ| above this counts as a divergence in the report (m, rad, 1).
 DEFAULT_TOLERANCE = 1e-9
 _SCALARS = ("e_zsum", "z_ref")
@@ -183,10 +185,15 @@ def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArr
         # The measured feet and supporting directions of each tick are in its logged state.
         p = inputs.values[1:, 0:18].reshape(-1, 6, 3)
         s_d = inputs.values[1:, 72:84].reshape(-1, 6, 2)
-        out = forced(inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:], p, s_d)
-        values = np.vstack((first.values, out[:, :STATE_SIZE]))
-        e_zsum = np.concatenate(([first.e_zsum], out[:, STATE_SIZE]))
-        z_ref = np.concatenate(([first.z_ref], out[:, STATE_SIZE + 1]))
+        # In blocks that stay in the CPU caches: the elementwise passes are memory bound.
+        args = (inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:], p, s_d)
+        full = np.empty((n, STATE_SIZE + 2))
+        full[0, :STATE_SIZE] = first.values
+        full[0, STATE_SIZE:] = (first.e_zsum, first.z_ref)
+        for i in range(0, n - 1, FORCED_BLOCK):
+            block = slice(i, i + FORCED_BLOCK)
+            forced(*(a[block] for a in args), out=full[1 + i : 1 + i + FORCED_BLOCK])
+        values, e_zsum, z_ref = full[:, :STATE_SIZE], full[:, STATE_SIZE], full[:, STATE_SIZE + 1]
         return values, e_zsum, z_ref
     # A controller without a vectorised path: restore and step each tick.
     values = np.empty((n, STATE_SIZE))

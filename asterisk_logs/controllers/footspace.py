@@ -265,6 +265,7 @@ class FootSpaceController:
         d_move: FloatArray,
         p: FloatArray | None = None,
         s_d: FloatArray | None = None,
+        out: FloatArray | None = None,
     ) -> FloatArray:
         """Forced replay, vectorised: the one-step response to many logged situations at once.
 
@@ -273,38 +274,41 @@ class FootSpaceController:
         ``d_move`` (T,). ``p`` (T, 6, 3) and ``s_d`` (T, 6, 2), the measured feet and supporting
         directions, are computed from ``q`` unless given (replay passes the logged ones: the same
         model and angles). Returns (T, STATE_SIZE + 2): the state buffers in STATE_LAYOUT order,
-        then e_zsum and z_ref. The same step methods as :meth:`step`, on arrays; the IK is numpy's
-        (last-bit differences from the float path).
+        then e_zsum and z_ref (written into ``out`` if given). The same step methods as
+        :meth:`step`, on arrays; the IK is numpy's (last-bit differences from the float path).
         """
         k = self._k
         q = np.asarray(q, dtype=np.float64)
         if p is None or s_d is None:
             p, s_d = k.feet_and_supporting(q)
         e = p_d_prev - p
+        # Contiguous components: the step methods' elementwise numpy runs on them several times.
+        c = np.ascontiguousarray
         m = Measurement(
-            p_x=p[..., 0],
-            p_y=p[..., 1],
-            p_z=p[..., 2],
-            e_x=e[..., 0],
-            e_z=e[..., 2],
+            p_x=c(p[..., 0]),
+            p_y=c(p[..., 1]),
+            p_z=c(p[..., 2]),
+            e_x=c(e[..., 0]),
+            e_z=c(e[..., 2]),
             s_d=s_d,
-            p_dx=p_d_prev[..., 0],
-            p_dz=p_d_prev[..., 2],
+            p_dx=c(p_d_prev[..., 0]),
+            p_dz=c(p_d_prev[..., 2]),
         )
         z_ref = z_ref_prev + d_move
         u = self.update(m, d_move, z_ref)
         target = np.array(p_d_prev)
         target[..., 0] = u.p_dx
         target[..., 2] = u.p_dz
-        sol = k.inverse(target, q[..., 0])
+        sol = k.inverse(target, q[..., 0], with_excess=False)
         reachable = sol.reachable
         ticks, legs = np.nonzero(~reachable)
         if len(ticks):  # anti-windup: the reached foot, for the clamped legs only
             target[ticks, legs] = k.forward_legs(sol.q[ticks, legs], legs)
         n = q.shape[0]
-        out = np.empty((n, STATE_SIZE + 2))
+        if out is None:
+            out = np.empty((n, STATE_SIZE + 2))
         at = 0
-        e_norm = np.sqrt(e[..., 0] * e[..., 0] + e[..., 2] * e[..., 2])
+        e_norm = np.sqrt(m.e_x * m.e_x + m.e_z * m.e_z)
         for part in (p, target, e, sol.q, s_d, e_norm, u.s_x, u.s_z, u.f_m, u.p_ave, reachable):
             width = int(np.prod(np.shape(part)[1:]))
             out[:, at : at + width] = np.reshape(part, (n, width))

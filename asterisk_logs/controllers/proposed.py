@@ -164,14 +164,14 @@ class ForceDistributionController(FootSpaceController):
         s_x = (np.sign(s_d[..., 0]) == np.sign(self.f_x_leg)).astype(np.float64)
         if self.p.x_fallback:
             # A group with no x-supporting leg: its best-aligned legs support x (x_fallback).
-            score = s_d[..., 0] * np.sign(self.f_x_leg)
+            flat = s_x.reshape(-1, s_x.shape[-1])
+            score = (s_d[..., 0] * np.sign(self.f_x_leg)).reshape(flat.shape)
             for legs in self._group_index:
-                group = s_x[..., legs]
-                best = score[..., legs].max(axis=-1, keepdims=True)
-                pick = (score[..., legs] >= best - X_FALLBACK_TIE) & ~group.any(
-                    axis=-1, keepdims=True
-                )
-                s_x[..., legs] = np.where(pick, 1.0, group)
+                rows = np.flatnonzero(~flat[:, legs].any(axis=-1))  # usually few or none
+                if rows.size:
+                    sc = score[rows][:, legs]
+                    pick = sc >= sc.max(axis=-1, keepdims=True) - X_FALLBACK_TIE
+                    flat[rows[:, None], legs[None, :]] = np.where(pick, 1.0, 0.0)
         s_z = s_d[..., 1] - c.b2
         s_z /= c.b_span
         np.maximum(s_z, c.zero, out=s_z)  # clip to [0, 1]
