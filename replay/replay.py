@@ -153,11 +153,12 @@ def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray
     refs: list[float] = []
     # The loop allocates only short-lived lists: the cyclic GC would rescan the 18-float rows
     # of the whole log at every collection for nothing (measured: 385x -> 520x real time).
+    finite = bool(np.isfinite(inputs.q).all() and np.isfinite(inputs.d_move).all())
     enabled = gc.isenabled()
     gc.disable()
     try:
         for q, d_move in zip(inputs.q.reshape(n, -1).tolist(), inputs.d_move.tolist(), strict=True):
-            v, s, r = advance(q, d_move)
+            v, s, r = advance(q, d_move, finite)
             flat.extend(v)
             sums.append(s)
             refs.append(r)

@@ -198,13 +198,16 @@ class FootSpaceController:
         )
         return self._state.q_cmd
 
-    def advance(self, q_flat: Flat, d_move: float) -> tuple[Flat, float, float]:
+    def advance(
+        self, q_flat: Flat, d_move: float, checked: bool = False
+    ) -> tuple[Flat, float, float]:
         """:meth:`step` on a flat list of the 18 angles, returning the state as floats.
 
         Returns (the tick's STATE_LAYOUT buffer as a list, e_zsum, z_ref); :attr:`state` is not
-        updated. The controller must have been reset. Free replay calls this directly.
+        updated. The controller must have been reset. Free replay calls this directly, with
+        ``checked=True`` once it has checked the whole log's inputs are finite.
         """
-        if not (all_finite(q_flat) and math.isfinite(d_move)):
+        if not checked and not (all_finite(q_flat) and math.isfinite(d_move)):
             raise MeasurementError(
                 f"tick {self._tick}: non-finite input ({_first_bad(q_flat)}, d_move = {d_move})",
                 "pass only fresh, valid readings to step(); hold the last command otherwise",
@@ -218,14 +221,14 @@ class FootSpaceController:
         z_ref = self._z_ref + d_move
         # A fused (float) update of finite inputs is finite; an overridden one is checked.
         u = self.fused_update(feet, support, e, p_d, d_move) if self.fused else None
-        checked = u is None
+        overridden = u is None
         if u is None:
             u = self._numpy_update(feet, support, e, p_d, d_move, z_ref)
         # Step 9: joint commands by inverse kinematics; the J1 branch follows the measured q1.
         target = p_d.copy()
         target[0::3] = u.p_dx
         target[2::3] = u.p_dz
-        if checked and not all_finite(target):
+        if overridden and not all_finite(target):
             raise MeasurementError(
                 f"tick {self._tick}: {self.name} computed non-finite foot targets "
                 f"({_first_bad(target)})",
