@@ -38,7 +38,19 @@ NORM_EPS = 1e-12
 class TickKinematics:
     """Forward and inverse kinematics of one tick (6 legs) on floats, for one Kinematics."""
 
-    __slots__ = ("_c3_den", "_c3_num", "_elbow", "_hi", "_l1", "_l2", "_l3", "_legs", "_lo")
+    __slots__ = (
+        "_c3_den",
+        "_c3_num",
+        "_elbow",
+        "_hi",
+        "_l1",
+        "_l2",
+        "_l3",
+        "_legs",
+        "_lo",
+        "_tol_hi",
+        "_tol_lo",
+    )
 
     def __init__(self, k: Kinematics) -> None:
         self._legs = tuple(
@@ -52,6 +64,8 @@ class TickKinematics:
         )
         self._lo = tuple(k.q_min.tolist())
         self._hi = tuple(k.q_max.tolist())
+        self._tol_lo = tuple(v - RANGE_TOL_RAD for v in self._lo)
+        self._tol_hi = tuple(v + RANGE_TOL_RAD for v in self._hi)
         self._l1, self._l2, self._l3 = k.l1, k.l2, k.l3
         self._elbow = k.elbow
         self._c3_num = (k.l2 * k.l2, k.l3 * k.l3)
@@ -113,8 +127,8 @@ class TickKinematics:
         lo1, lo2, lo3 = self._lo
         hi1, hi2, hi3 = self._hi
         # Inside the range = within RANGE_TOL_RAD of it, as Kinematics.inverse.
-        tlo1, tlo2, tlo3 = (v - RANGE_TOL_RAD for v in self._lo)
-        thi1, thi2, thi3 = (v + RANGE_TOL_RAD for v in self._hi)
+        tlo1, tlo2, tlo3 = self._tol_lo
+        thi1, thi2, thi3 = self._tol_hi
         out: Flat = []
         reachable: Flat = []
         # Locals, not globals, in the hot loop.

@@ -10,7 +10,8 @@ Records 10 minutes of ``hold`` in simulation (34,091 ticks), then measures in th
   series (Fig. 8-10, s_z, s_x, the measured joints), not the 3D entities, so the ratio is a lower
   bound; target >= 50x faster.
 
-Replay times exclude reading the log (reported separately).
+Each measurement runs in its own process (as a user runs each command), best of 3 repeats;
+replay times exclude reading the log (reported separately).
 
     python benchmarks/replay.py [--minutes 10] [--rrlog-ticks 1000] [--json]
 """
@@ -72,45 +73,90 @@ def _rr_log_per_tick(path: Path, ticks: int, out: Path) -> float:
     return (time.perf_counter() - t0) / len(state) * 1e6
 
 
+def _part(name: str, path: Path, rrlog_ticks: int, tmp: Path) -> dict[str, Any]:
+    """One measurement (run in its own process by main, as a user runs each command)."""
+    t0 = time.perf_counter()
+    inputs = rp.load_inputs(path)
+    out: dict[str, Any] = {"load_s": time.perf_counter() - t0, "ticks": len(inputs.q)}
+    repeats = 3  # best of: the first run in a fresh process also pays page faults and warm-up
+    if name == "free":
+        best = float("inf")
+        for _ in range(repeats):
+            ctl = rp.build_controller(inputs, None, {})
+            t0 = time.perf_counter()
+            values, _, _ = rp._free(inputs, ctl)
+            best = min(best, time.perf_counter() - t0)
+        out["s"] = best
+        out["identical"] = values.tobytes() == inputs.values.tobytes()
+    elif name == "forced":
+        best = float("inf")
+        for _ in range(repeats):
+            ctl = rp.build_controller(inputs, None, {})
+            t0 = time.perf_counter()
+            rp._forced(inputs, ctl)
+            best = min(best, time.perf_counter() - t0)
+        out["s"] = best
+    elif name == "view":
+        best = float("inf")
+        for _ in range(repeats):
+            log = open_log(path)  # reading the log is not part of either side of the comparison
+            t0 = time.perf_counter()
+            rec, bp = build_recording([path], [log])
+            rec.save(tmp / "view.rrd", default_blueprint=bp)
+            best = min(best, time.perf_counter() - t0)
+        out["us_per_tick"] = best / len(inputs.q) * 1e6
+    else:
+        out["us_per_tick"] = _rr_log_per_tick(path, min(rrlog_ticks, len(inputs.q)), tmp / "b.rrd")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--rrlog-ticks", type=int, default=1000)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument(
+        "--part", choices=("free", "forced", "view", "rrlog"), help=argparse.SUPPRESS
+    )
+    parser.add_argument("--log", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.part:
+        print(json.dumps(_part(args.part, Path(args.log), args.rrlog_ticks, Path(args.log).parent)))
+        return 0
 
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root)}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "ten.mcap"
-        # Recorded in a child process: replay is measured the way a user runs it, in a fresh one.
-        root = Path(__file__).resolve().parents[1]
+        # Every step in its own process, as a user runs each command.
         cmd = [sys.executable, "-m", "asterisk_logs", "record", "--scenario", "hold"]
         cmd += ["--duration", str(args.minutes * 60), "--out", str(path), "--no-progress"]
-        env = {**os.environ, "PYTHONPATH": str(root)}
         subprocess.run(cmd, check=True, capture_output=True, env=env)
-        t0 = time.perf_counter()
-        inputs = rp.load_inputs(path)
-        load_s = time.perf_counter() - t0
-        ticks = len(inputs.q)
-        log_s = ticks * CONTROL_PERIOD_NS * 1e-9
-
-        ctl = rp.build_controller(inputs, None, {})
-        t0 = time.perf_counter()
-        values, _, _ = rp._free(inputs, ctl)
-        free_s = time.perf_counter() - t0
-        identical = values.tobytes() == inputs.values.tobytes()
-
-        ctl = rp.build_controller(inputs, None, {})
-        t0 = time.perf_counter()
-        rp._forced(inputs, ctl)
-        forced_s = time.perf_counter() - t0
-
-        log = open_log(path)  # reading the log is not part of either side of the comparison
-        t0 = time.perf_counter()
-        rec, bp = build_recording([path], [log])
-        rec.save(Path(tmp) / "view.rrd", default_blueprint=bp)
-        view_us = (time.perf_counter() - t0) / ticks * 1e6
-        rrlog_us = _rr_log_per_tick(path, min(args.rrlog_ticks, ticks), Path(tmp) / "base.rrd")
-
+        parts = {}
+        for name in ("free", "forced", "view", "rrlog"):
+            run = subprocess.run(
+                [
+                    sys.executable,
+                    __file__,
+                    "--part",
+                    name,
+                    "--log",
+                    str(path),
+                    "--rrlog-ticks",
+                    str(args.rrlog_ticks),
+                ],
+                check=True,
+                capture_output=True,
+                text=True,
+                env=env,
+            )
+            parts[name] = json.loads(run.stdout)
+    ticks = parts["free"]["ticks"]
+    log_s = ticks * CONTROL_PERIOD_NS * 1e-9
+    load_s = parts["free"]["load_s"]
+    free_s, forced_s = parts["free"]["s"], parts["forced"]["s"]
+    identical = parts["free"]["identical"]
+    view_us, rrlog_us = parts["view"]["us_per_tick"], parts["rrlog"]["us_per_tick"]
     result: dict[str, Any] = {
         "ticks": ticks,
         "log_s": log_s,

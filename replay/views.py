@@ -138,7 +138,7 @@ def _rungs(log: Log, model: RobotModel) -> list[list[list[float]]]:
 def _world(pos: FloatArray, rot: FloatArray, body_points: FloatArray) -> FloatArray:
     """Body-frame points (T, ..., 3) to the world frame."""
     flat = body_points.reshape(len(body_points), -1, 3)
-    out = np.einsum("tij,tkj->tki", rot, flat) + pos[:, None, :]
+    out = np.matmul(flat, np.swapaxes(rot, 1, 2)) + pos[:, None, :]  # R p for every point
     result: FloatArray = out.reshape(body_points.shape)
     return result
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -145,6 +145,7 @@ class ForceDistributionController(FootSpaceController):
             getattr(cls, n) is getattr(ForceDistributionController, n) for n in STEP_METHODS
         )
         self._sign_f = [(f > 0.0) - (f < 0.0) for f in self.f_x_leg.tolist()]
+        self._fused_consts: tuple[Any, ...] = _float_params(self.p)
         self._group_index = [np.array(legs) for legs in self._group_legs]
         self._leg_groups = self._leg_group.tolist()
 
@@ -265,6 +266,16 @@ class ForceDistributionController(FootSpaceController):
         )
 
     # ------------------------------------------------------ float transcription
+    def _fallback_floats(self, s_x: list[float], s_dx: list[float]) -> None:
+        """x_fallback of :meth:`support_flags` on floats, in place."""
+        for legs in self._group_legs:
+            if not any(map(s_x.__getitem__, legs)):
+                scores = [s_dx[i] * self._sign_f[i] for i in legs]
+                best = max(scores)
+                for i, sc in zip(legs, scores, strict=True):
+                    if sc >= best - X_FALLBACK_TIE:
+                        s_x[i] = 1.0
+
     def fused_update(
         self, feet: Flat, support: Flat, e: Flat, p_d: Flat, d_move: float
     ) -> TickUpdate | None:
@@ -277,11 +288,10 @@ class ForceDistributionController(FootSpaceController):
         if not self._transcribed:
             return None
         p = self.p
-        b2 = p.b2
-        b_span = p.b1 - p.b2
-        r_sq = p.r * p.r
-        k1z, k2z, k3z = p.K1z, p.K2z, p.K3z
-        k1x, k2x, k3x = p.K1x, p.K2x, p.K3x
+        consts = self._fused_consts
+        if consts[0] is not p:
+            consts = self._fused_consts = _float_params(p)
+        _, b2, b_span, r_sq, k1z, k2z, k3z, k1x, k2x, k3x = consts
         p_x, p_z = feet[0::3], feet[2::3]
         e_x, e_z = e[0::3], e[2::3]
         s_x: list[float] = []
@@ -298,14 +308,7 @@ class ForceDistributionController(FootSpaceController):
             m = r_sq - ex * ex
             f_m.append(math.sqrt(m if m >= 0.0 else 0.0) * v)
         if p.x_fallback:
-            sdx_all = support[0::2]
-            for legs in self._group_legs:
-                if not any(map(s_x.__getitem__, legs)):
-                    scores = [sdx_all[i] * self._sign_f[i] for i in legs]
-                    best = max(scores)
-                    for i, sc in zip(legs, scores, strict=True):
-                        if sc >= best - X_FALLBACK_TIE:
-                            s_x[i] = 1.0
+            self._fallback_floats(s_x, support[0::2])
         # Step 5 (load_sum).
         e_zsum = sum(e_z[1:], e_z[0])  # in leg order, as leg_sum
         # Step 7 (average_positions): each rung group's mean (group_means).
@@ -342,3 +345,8 @@ class ForceDistributionController(FootSpaceController):
             e_zsum=e_zsum,
             p_ave=[ave_x[0], ave_z[0], ave_x[1], ave_z[1]],
         )
+
+
+def _float_params(p: ProposedParams) -> tuple[Any, ...]:
+    """The parameters as plain floats for the fused update, tagged with their source."""
+    return (p, p.b2, p.b1 - p.b2, p.r * p.r, p.K1z, p.K2z, p.K3z, p.K1x, p.K2x, p.K3x)

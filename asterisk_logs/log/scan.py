@@ -80,9 +80,31 @@ class Scan:
 
     def payload_bytes(self, data: ChannelData, index: npt.NDArray[np.int64] | None = None) -> bytes:
         """The payloads of a channel concatenated (for fixed-size messages)."""
-        chunks = [memoryview(c) for c in self.chunks]
-        where = data.where if index is None else [data.where[i] for i in index]
-        return b"".join([chunks[c][o : o + n] for c, o, n in where])
+        where = np.array(data.where, dtype=np.int64).reshape(-1, 3)
+        if index is not None:
+            where = where[index]
+        sizes = np.unique(where[:, 2])
+        if len(sizes) != 1:
+            chunks = [memoryview(c) for c in self.chunks]
+            return b"".join([chunks[c][o : o + n] for c, o, n in where.tolist()])
+        # One size, and in each chunk the messages of a channel repeat at a constant stride (one
+        # per tick, same neighbours): copy them as one strided view, not message by message.
+        size = int(sizes[0])
+        out = np.empty((len(where), size), dtype=np.uint8)
+        for chunk in np.unique(where[:, 0]):
+            rows = np.flatnonzero(where[:, 0] == chunk)
+            offsets = where[rows, 1]
+            buf = np.frombuffer(self.chunks[int(chunk)], dtype=np.uint8)
+            steps = np.diff(offsets)
+            if len(rows) > 1 and np.all(steps == steps[0]) and steps[0] >= size:
+                view = np.lib.stride_tricks.as_strided(
+                    buf[offsets[0] :], shape=(len(rows), size), strides=(int(steps[0]), 1)
+                )
+                out[rows] = view
+            else:
+                for r, o in zip(rows.tolist(), offsets.tolist(), strict=True):
+                    out[r] = buf[o : o + size]
+        return out.tobytes()
 
 
 def _decompress(chunk: Chunk) -> bytes:
