@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.controllers.base import Controller
@@ -34,7 +35,7 @@ from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import RobotModel, model_from_text
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.log import schema
-from asterisk_logs.log.load import Log, open_log
+from asterisk_logs.log.load import Log, _state_columns, open_log
 
 __all__ = ["ReplayError", "ReplayInputs", "ReplayResult", "load_inputs", "replay"]
 
@@ -133,6 +134,45 @@ class ReplayResult:
     e_zsum: FloatArray
     z_ref: FloatArray
     report: dict[str, Any]
+    inputs: ReplayInputs | None = None
+
+    def frame(self) -> pd.DataFrame:
+        """The replayed /controller/state as a DataFrame, with the loader's columns and index."""
+        if self.inputs is None:
+            raise ReplayError("this result has no inputs", "use replay() to make it")
+        return state_frame(self.inputs, self.values, self.e_zsum, self.z_ref)
+
+    def diff(self) -> pd.DataFrame:
+        """Replayed minus logged, column by column (numbers only), same index."""
+        if self.inputs is None:
+            raise ReplayError("this result has no inputs", "use replay() to make it")
+        new = self.frame()
+        old = state_frame(self.inputs, self.inputs.values, self.inputs.e_zsum, self.inputs.z_ref)
+        numeric = [c for c in new.columns if c not in ("time_s", "tick", "phase", "held")]
+        return new[numeric].astype(float) - old[numeric].astype(float)
+
+
+def state_frame(
+    inputs: ReplayInputs, values: FloatArray, e_zsum: FloatArray, z_ref: FloatArray
+) -> pd.DataFrame:
+    """Controller-state buffers as the loader's /controller/state DataFrame."""
+    arr = np.zeros(len(values), dtype=schema.CONTROLLER_STATE.dtype)
+    start = 0
+    for name, shape in STATE_LAYOUT:
+        size = int(np.prod(shape))
+        arr["e_norm" if name == "E" else name] = values[:, start : start + size].reshape(
+            arr["e_norm" if name == "E" else name].shape
+        )
+        start += size
+    arr["tick"] = inputs.tick
+    arr["d_move"] = inputs.d_move
+    arr["e_zsum"] = e_zsum
+    arr["z_ref"] = z_ref
+    columns = _state_columns(arr)
+    times = inputs.log_time_ns
+    frame = pd.DataFrame(columns, index=pd.Index(times, name="log_time_ns"))
+    frame.insert(0, "time_s", (times - inputs.log.start_ns) * 1e-9)
+    return frame
 
 
 def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -305,7 +345,7 @@ def replay(
         "params": {d["name"]: d["value"] for d in ctl.params.describe()},
         "overrides": dict(overrides or {}),
     }
-    return ReplayResult(mode, ctl, values, e_zsum, z_ref, report)
+    return ReplayResult(mode, ctl, values, e_zsum, z_ref, report, inputs)
 
 
 def sha256(path: str | Path) -> str:

@@ -98,8 +98,18 @@ def _model(log: Log) -> RobotModel:
     return model_from_text(log.attachment("geometry.toml").decode(), f"{log.path}:geometry.toml")
 
 
+_POSES: dict[tuple[int, bytes], tuple[FloatArray, FloatArray]] = {}
+
+
 def _body_pose(log: Log, times: np.ndarray) -> tuple[FloatArray, FloatArray]:
-    """Body position (T, 3) and rotation matrices (T, 3, 3) at ``times`` from /tf."""
+    """Body position (T, 3) and rotation matrices (T, 3, 3) at ``times`` from /tf (cached)."""
+    key = (id(log), np.asarray(times, dtype=np.int64).tobytes())
+    if key not in _POSES:
+        _POSES[key] = _body_pose_uncached(log, times)
+    return _POSES[key]
+
+
+def _body_pose_uncached(log: Log, times: np.ndarray) -> tuple[FloatArray, FloatArray]:
     n = len(times)
     if "/tf" not in log.topics:
         return np.zeros((n, 3)), np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
@@ -372,4 +382,5 @@ def build_recording(
             _send_run(rec, run, log, start_s, end_s)
     finally:
         _CACHE.clear()
+        _POSES.clear()
     return rec, blueprint(runs)

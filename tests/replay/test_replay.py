@@ -134,3 +134,16 @@ def test_a_log_without_the_needed_channels_exits_2(
         replay(path)
     assert main(["replay", str(path)]) == 2
     assert "/controller/state" in capsys.readouterr().err
+
+
+def test_python_api_returns_dataframes(lift_log: RecordResult) -> None:
+    r = replay(lift_log.path, overrides={"K1z": "0.3"})
+    new = r.frame()
+    logged = open_log(lift_log.path).frame("/controller/state")
+    assert set(new.columns) == set(logged.columns)
+    np.testing.assert_array_equal(new.index, logged.index)
+    np.testing.assert_array_equal(new["p_z/leg3"], logged["p_z/leg3"])  # measurements equal
+    d = r.diff()
+    leg1 = d[["p_d_x/leg1", "p_d_y/leg1", "p_d_z/leg1"]].abs().to_numpy().max()
+    assert leg1 == r.report["signals"]["p_d"]["per_leg"]["leg 1"]["max_abs"] > 0
+    assert (replay(lift_log.path).diff().abs().to_numpy() == 0).all()

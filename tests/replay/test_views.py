@@ -101,3 +101,41 @@ def test_record_streams_the_live_views_in_batches(tmp_path: Path) -> None:
     state = open_log(out).frame("/controller/state")
     np.testing.assert_array_equal(scalars["/fig9/run/leg3"], state["e_norm/leg3"].to_numpy())
     assert "/world/run/legs" in _entities(rrd)
+
+
+def test_web_viewer_listens_on_localhost_only(lift_log: RecordResult) -> None:
+    import signal  # noqa: PLC0415
+    import socket  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+    import time  # noqa: PLC0415
+
+    import psutil  # noqa: PLC0415
+
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": str(root), "RERUN_ANALYTICS": "0"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "asterisk_logs", "view", str(lift_log.path), "--web"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        addresses: set[str] = set()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not addresses:
+            time.sleep(0.5)
+            family = [psutil.Process(proc.pid), *psutil.Process(proc.pid).children(recursive=True)]
+            for p in family:
+                try:
+                    for c in p.net_connections(kind="tcp"):
+                        if c.status == psutil.CONN_LISTEN:
+                            addresses.add(c.laddr.ip)
+                except psutil.Error:
+                    pass
+        assert addresses == {"127.0.0.1"}, addresses
+        with socket.create_connection(("127.0.0.1", 9090), timeout=5):
+            pass
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)
