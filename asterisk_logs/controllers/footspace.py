@@ -363,6 +363,9 @@ class FootSpaceController:
         leg falls back to the mean over all its legs (they hold the same rung). Sums run in leg
         order (:func:`leg_sum`), as in :meth:`group_means`.
         """
+        if values.ndim == 1:  # one tick: the float loop costs less than a dozen numpy calls
+            one = np.array(self.group_means(values.tolist(), weights.tolist()))
+            return one, one[self._leg_group]
         means = []
         for legs in self._group_legs:
             idx = list(legs)
@@ -389,6 +392,13 @@ def leg_sum(values: FloatArray, where: BoolArray | None = None) -> FloatArray:
     Written out, not ``np.sum`` (pairwise) or ``math.fsum``: the step's float path adds in the
     same order, so the float, numpy and vectorised paths give the same bits.
     """
+    if values.ndim == 1:  # one tick: the same sum on floats
+        items = (
+            values.tolist()
+            if where is None
+            else [x if w else 0.0 for x, w in zip(values.tolist(), where.tolist(), strict=True)]
+        )
+        return np.float64(sum(items[1:], items[0]))  # type: ignore[return-value]
     v = values if where is None else np.where(where, values, 0.0)
     total = v[..., 0]
     for i in range(1, v.shape[-1]):

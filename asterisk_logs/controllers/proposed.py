@@ -214,8 +214,8 @@ class ForceDistributionController(FootSpaceController):
         total = leg_sum(f_m, support)[..., None]
         count = np.count_nonzero(support, axis=-1)[..., None]
         # Every supporting leg at its error limit (total = 0): share the load equally.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            share = np.where(total > 0, f_m / total, support / np.maximum(count, 1))
+        equal = support / np.maximum(count, 1)
+        share = np.divide(f_m, total, out=equal, where=total > 0)
         base = m.p_dz + np.asarray(d_move)[..., None]
         # eq6 = p_dz + d_move + K1z (share e_zsum - e_z)
         eq6 = share * np.asarray(e_zsum)[..., None]
