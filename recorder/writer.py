@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO
@@ -22,6 +22,7 @@ from typing import BinaryIO
 from asterisk_logs import __version__
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.log import schema
+from asterisk_logs.log.scan import ChannelData
 from recorder.mcap_chunks import ChunkWriter
 
 __all__ = ["DEFAULT_FLUSH_INTERVAL_S", "LogWriteError", "LogWriter"]
@@ -92,6 +93,18 @@ class LogWriter:
         )
         self.channels[topic] = channel
         return channel
+
+    def copy_channels(self, channels: Sequence[ChannelData]) -> None:
+        """Register the channels of a scanned log, with their schemas, in their order."""
+        for ch in channels:
+            sch = ch.schema
+            self.add_channel(
+                ch.channel.topic,
+                schema_name=sch.name if sch else "",
+                schema_data=sch.data if sch else b"",
+                schema_encoding=sch.encoding if sch else "",
+                message_encoding=ch.channel.message_encoding,
+            )
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """A metadata record (string to string)."""

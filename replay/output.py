@@ -60,15 +60,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
     out = Path(out)
     channels = list(scan.channels.values())
     with LogWriter(out, topics=()) as writer:
-        for ch in channels:
-            sch = ch.schema
-            writer.add_channel(
-                ch.channel.topic,
-                schema_name=sch.name if sch else "",
-                schema_data=sch.data if sch else b"",
-                schema_encoding=sch.encoding if sch else "",
-                message_encoding=ch.channel.message_encoding,
-            )
+        writer.copy_channels(channels)
         if "/events" not in writer.channels:
             writer.add_channel("/events")
         for name, meta in src.metadata.items():

@@ -115,15 +115,7 @@ def recover(args: argparse.Namespace) -> int:
         raise AsteriskError(f"{src}: nothing readable ({s.damage})", "the file cannot be rescued")
     channels = list(s.channels.values())
     with LogWriter(dst, topics=()) as writer:
-        for ch in channels:
-            sch = ch.schema
-            writer.add_channel(
-                ch.channel.topic,
-                schema_name=sch.name if sch else "",
-                schema_data=sch.data if sch else b"",
-                schema_encoding=sch.encoding if sch else "",
-                message_encoding=ch.channel.message_encoding,
-            )
+        writer.copy_channels(channels)
         for name, meta in s.metadata.items():
             writer.add_metadata(name, meta)
         for a in s.attachments:
