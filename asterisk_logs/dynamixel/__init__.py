@@ -1,0 +1,3 @@
+"""The Dynamixel DX-117 side: control table and conversions; the backend (issue 6)."""
+
+from __future__ import annotations

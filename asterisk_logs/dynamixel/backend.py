@@ -1,0 +1,187 @@
+"""The Dynamixel DX-117 backend: the real robot behind :class:`asterisk_logs.backend.Backend`.
+
+dynamixel-sdk's PortHandler with the Protocol 1.0 PacketHandler. Each cycle: one SYNC_WRITE of
+the 18 goal positions, then 18 unicast READs of the present positions (Protocol 1.0 has no sync
+read). Servo ids: leg i joint j -> 3·i + j (1..18) unless configured; per joint a direction sign
+and a zero count (calibration; uncalibrated: count 512 = 0 rad, sign +1).
+
+Safety: goals are clamped to the joint limits and to a maximum change per cycle. A failed read
+is marked stale (``Reading.fresh``) and its last good value kept; since the SDK takes a late
+reply as the answer to the next request to that servo (FACTS.md), the read after a failure is
+stale too, and the port is cleared first. ``failures`` counts consecutive failures per servo.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import dynamixel_sdk as sdk
+import numpy as np
+
+from asterisk_logs.backend import CONTROL_PERIOD_NS, Compliance, Reading
+from asterisk_logs.dynamixel import table as dt
+from asterisk_logs.errors import AsteriskError
+from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
+from asterisk_logs.kinematics import FloatArray
+
+__all__ = ["BusError", "DynamixelBackend", "DynamixelConfig"]
+
+_N = N_LEGS * N_JOINTS
+#: Attempts of a set-up ping or write before the backend gives up.
+RETRIES = 3
+
+
+class BusError(AsteriskError):
+    """The servo bus cannot be used (port, missing or wrong servos)."""
+
+
+@dataclass(frozen=True)
+class DynamixelConfig:
+    """Port and servo settings (defaults: issue 6 and the DX-117 manual)."""
+
+    port: str
+    baud: int = 1_000_000
+    ids: tuple[int, ...] = tuple(3 * i + j for i in range(N_LEGS) for j in range(1, 4))
+    signs: tuple[int, ...] = (1,) * _N
+    zeros: tuple[int, ...] = (dt.CENTRE,) * _N
+    compliance: Compliance = field(default_factory=Compliance)
+    return_delay: int = 0  # x 2 µs
+    max_step_rad: float = 0.05  # largest goal change per cycle
+    torque_off_on_close: bool = True
+
+
+class DynamixelBackend:
+    """The robot on a Dynamixel bus (module docstring)."""
+
+    def __init__(self, config: DynamixelConfig, model: RobotModel) -> None:
+        self.config = config
+        self.period_ns = CONTROL_PERIOD_NS
+        self._lo = np.tile(np.asarray(model.joint_min_rad), N_LEGS)
+        self._hi = np.tile(np.asarray(model.joint_max_rad), N_LEGS)
+        self.port = sdk.PortHandler(config.port)
+        self.packet = sdk.PacketHandler(1.0)
+        if not self.port.openPort():
+            raise BusError(f"cannot open {config.port}", "check the port name and permissions")
+        if not self.port.setBaudRate(config.baud):
+            raise BusError(f"cannot set {config.baud} bps on {config.port}", "check --baud")
+        self.failures = np.zeros(_N, dtype=np.int64)
+        #: Error bits seen per servo since connect (overload 0x20, overheat 0x04, ...).
+        self.error_bits = np.zeros(_N, dtype=np.int64)
+        self._suspect = np.zeros(_N, dtype=bool)
+        self._q = np.zeros(_N)
+        self._goal: FloatArray | None = None
+        self._t0 = time.monotonic_ns()
+        self._next = self._t0
+        self._check_servos()
+        self.set_compliance(config.compliance)
+        for sid in config.ids:
+            self._write1(sid, "return_delay_time", config.return_delay)
+            self._write1(sid, "torque_enable", 1)
+
+    # ------------------------------------------------------------ set-up
+    def _check_servos(self) -> None:
+        missing, wrong = [], []
+        for sid in self.config.ids:
+            for _ in range(RETRIES):
+                model, result, _ = self.packet.ping(self.port, sid)
+                if result == sdk.COMM_SUCCESS:
+                    break
+                self.port.clearPort()
+            if result != sdk.COMM_SUCCESS:
+                missing.append(sid)
+            elif model != dt.DX117_MODEL:
+                wrong.append(f"{sid} (model {model})")
+        if missing or wrong:
+            self.port.closePort()
+            parts = []
+            if missing:
+                parts.append(f"no reply from ids {missing}")
+            if wrong:
+                parts.append(f"not DX-117: {', '.join(wrong)}")
+            raise BusError(
+                "; ".join(parts), "check power, wiring, ids and baud rate (one id per servo)"
+            )
+
+    def _write1(self, sid: int, name: str, value: int) -> None:
+        addr, size = dt.REG[name]
+        write = self.packet.write1ByteTxRx if size == 1 else self.packet.write2ByteTxRx
+        for _ in range(RETRIES):
+            result, _ = write(self.port, sid, addr, value)
+            if result == sdk.COMM_SUCCESS:
+                return
+            self.port.clearPort()
+        raise BusError(f"servo {sid}: writing {name} failed {RETRIES} times", "check the bus")
+
+    def set_compliance(self, compliance: Compliance) -> None:
+        """Compliance margins, slopes and punch of every servo."""
+        for sid in self.config.ids:
+            for name in ("cw_compliance_margin", "ccw_compliance_margin"):
+                self._write1(sid, name, compliance.margin)
+            for name in ("cw_compliance_slope", "ccw_compliance_slope"):
+                self._write1(sid, name, compliance.slope)
+            self._write1(sid, "punch", compliance.punch)
+
+    # ------------------------------------------------------------ protocol
+    def read(self) -> Reading:
+        """Present positions of all joints; failed and possibly stale reads are not fresh."""
+        c = self.config
+        fresh = np.ones(_N, dtype=bool)
+        addr = dt.REG["present_position"][0]
+        for k, sid in enumerate(c.ids):
+            if self._suspect[k]:
+                self.port.clearPort()  # drop a late reply still in the buffer
+            value, result, error = self.packet.read2ByteTxRx(self.port, sid, addr)
+            self.error_bits[k] |= error if result == sdk.COMM_SUCCESS else 0
+            if result != sdk.COMM_SUCCESS or self._suspect[k] or value > 1023:
+                fresh[k] = False
+                self._suspect[k] = result != sdk.COMM_SUCCESS
+                self.failures[k] = self.failures[k] + 1 if result != sdk.COMM_SUCCESS else 0
+                continue
+            self.failures[k] = 0
+            self._q[k] = dt.from_counts(value, c.signs[k], c.zeros[k])
+        shape = (N_LEGS, N_JOINTS)
+        return Reading(
+            t_ns=time.monotonic_ns() - self._t0,
+            q=self._q.reshape(shape).copy(),
+            dq=np.full(shape, np.nan),
+            effort=np.full(shape, np.nan),
+            fresh=fresh.reshape(shape),
+        )
+
+    def write(self, q_cmd: FloatArray) -> None:
+        """SYNC_WRITE the goals, clamped to the joint limits and the maximum change per cycle."""
+        c = self.config
+        goal = np.clip(np.asarray(q_cmd, dtype=np.float64).reshape(-1), self._lo, self._hi)
+        if self._goal is not None:
+            goal = np.clip(goal, self._goal - c.max_step_rad, self._goal + c.max_step_rad)
+        self._goal = goal
+        sync = sdk.GroupSyncWrite(self.port, self.packet, dt.REG["goal_position"][0], 2)
+        for k, sid in enumerate(c.ids):
+            count = dt.to_counts(float(goal[k]), c.signs[k], c.zeros[k])
+            sync.addParam(sid, count.to_bytes(2, "little"))
+        sync.txPacket()
+
+    @property
+    def last_sent(self) -> FloatArray:
+        """The goals of the last write (after clamping)."""
+        if self._goal is None:
+            return self._q.reshape(N_LEGS, N_JOINTS).copy()
+        return self._goal.reshape(N_LEGS, N_JOINTS).copy()
+
+    def wait_period(self) -> None:
+        """Sleep until the next 17.6 ms tick of the monotonic clock."""
+        self._next += self.period_ns
+        delay = (self._next - time.monotonic_ns()) * 1e-9
+        if delay > 0:
+            time.sleep(delay)
+        else:
+            self._next = time.monotonic_ns()  # overrun: start the next period now
+
+    def close(self) -> None:
+        """Torque off (if configured) and close the port."""
+        if self.config.torque_off_on_close:
+            for sid in self.config.ids:
+                addr = dt.REG["torque_enable"][0]
+                self.packet.write1ByteTxRx(self.port, sid, addr, 0)
+        self.port.closePort()
