@@ -6,9 +6,10 @@ read). Servo ids: leg i joint j -> 3·i + j (1..18) unless configured; per joint
 and a zero count (calibration; uncalibrated: count 512 = 0 rad, sign +1).
 
 Safety: goals are clamped to the joint limits and to a maximum change per cycle. A failed read
-is marked stale (``Reading.fresh``) and its last good value kept; since the SDK takes a late
-reply as the answer to the next request to that servo (FACTS.md), the read after a failure is
-stale too, and the port is cleared first. ``failures`` counts consecutive failures per servo.
+is marked stale (``Reading.fresh``) and its last good value kept. The SDK clears its input before
+each request, but a reply that comes after the next request went out is taken as that request's
+answer (FACTS.md; tests/sim/test_emulator.py): so the read of a servo after its failed read is
+marked stale too. ``failures`` counts consecutive failures per servo.
 """
 
 from __future__ import annotations
@@ -61,7 +62,11 @@ class DynamixelBackend:
         self._hi = np.tile(np.asarray(model.joint_max_rad), N_LEGS)
         self.port = sdk.PortHandler(config.port)
         self.packet = sdk.PacketHandler(1.0)
-        if not self.port.openPort():
+        try:
+            opened = self.port.openPort()
+        except (OSError, ValueError) as err:  # serial.SerialException is an OSError
+            raise BusError(f"cannot open {config.port} ({err})", "check the port name") from err
+        if not opened:
             raise BusError(f"cannot open {config.port}", "check the port name and permissions")
         if not self.port.setBaudRate(config.baud):
             raise BusError(f"cannot set {config.baud} bps on {config.port}", "check --baud")
@@ -129,9 +134,10 @@ class DynamixelBackend:
         fresh = np.ones(_N, dtype=bool)
         addr = dt.REG["present_position"][0]
         for k, sid in enumerate(c.ids):
-            if self._suspect[k]:
-                self.port.clearPort()  # drop a late reply still in the buffer
-            value, result, error = self.packet.read2ByteTxRx(self.port, sid, addr)
+            data, result, error = self.packet.readTxRx(self.port, sid, addr, 2)
+            if result == sdk.COMM_SUCCESS and len(data) != 2:
+                result = sdk.COMM_RX_CORRUPT  # an error status without data (FACTS.md)
+            value = data[0] | (data[1] << 8) if result == sdk.COMM_SUCCESS else 0
             self.error_bits[k] |= error if result == sdk.COMM_SUCCESS else 0
             if result != sdk.COMM_SUCCESS or self._suspect[k] or value > 1023:
                 fresh[k] = False

@@ -1,0 +1,91 @@
+"""The Dynamixel backend through the real SDK against the bus emulator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from dynamixel_sdk import port_handler
+
+from asterisk_logs.analysis.lift import lift_postures
+from asterisk_logs.backend import Backend
+from asterisk_logs.dynamixel import table as dt
+from asterisk_logs.dynamixel.backend import BusError, DynamixelBackend, DynamixelConfig
+from asterisk_logs.geometry import RobotModel
+from sim.emulator import BusEmulator, Faults
+
+
+@pytest.fixture(autouse=True)
+def short_timeouts(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(port_handler, "LATENCY_TIMER", 6)
+
+
+def test_counts_and_angles() -> None:
+    assert dt.to_counts(0.0) == 512 and dt.from_counts(512) == 0.0
+    assert dt.from_counts(dt.to_counts(0.5, sign=-1, zero=500), sign=-1, zero=500) == (
+        pytest.approx(0.5, abs=dt.RAD_PER_COUNT / 2)
+    )
+    assert dt.to_counts(10.0) == 1023 and dt.to_counts(-10.0) == 0
+
+
+def test_connect_write_read(model: RobotModel) -> None:
+    with BusEmulator() as bus:
+        b = DynamixelBackend(DynamixelConfig(bus.path, max_step_rad=10.0), model)
+        assert isinstance(b, Backend)
+        table = bus.servos[4].table
+        assert dt.get(table, "torque_enable") == 1 and dt.get(table, "return_delay_time") == 0
+        assert dt.get(table, "cw_compliance_slope") == 32
+        q0 = lift_postures(model, 2).q[0]
+        for _ in range(30):  # the ideal servos move at ~9 rad/s
+            b.write(q0)
+            r = b.read()
+            b.wait_period()
+        assert r.all_fresh
+        np.testing.assert_allclose(r.q, q0, atol=dt.RAD_PER_COUNT)
+        b.close()
+        assert dt.get(table, "torque_enable") == 0
+
+
+def test_commands_are_clamped_to_limits_and_rate(model: RobotModel) -> None:
+    with BusEmulator() as bus:
+        b = DynamixelBackend(DynamixelConfig(bus.path, max_step_rad=0.01), model)
+        b.write(np.zeros((6, 3)))
+        b.write(np.full((6, 3), 0.5))  # 0.5 rad in one cycle: only 0.01 goes out
+        np.testing.assert_allclose(b.last_sent, 0.01)
+        wild = np.full((6, 3), 100.0)
+        for _ in range(1000):
+            b.write(wild)
+        assert np.all(b.last_sent <= np.asarray(model.joint_max_rad) + 1e-12)
+        b.close()
+
+
+def test_missing_and_wrong_servos_are_named(model: RobotModel) -> None:
+    with (
+        BusEmulator(ids=range(1, 17)) as bus,
+        pytest.raises(BusError, match=r"no reply from ids \[17, 18\]"),
+    ):
+        DynamixelBackend(DynamixelConfig(bus.path), model)
+    with BusEmulator() as bus:
+        dt.put(bus.servos[5].table, "model_number", 12)
+        with pytest.raises(BusError, match=r"not DX-117: 5 \(model 12\)"):
+            DynamixelBackend(DynamixelConfig(bus.path), model)
+    with pytest.raises(BusError, match="cannot open"):
+        DynamixelBackend(DynamixelConfig("/dev/no-such-port"), model)
+
+
+def test_failed_and_possibly_stale_reads_are_not_fresh(model: RobotModel) -> None:
+    with BusEmulator() as bus:
+        b = DynamixelBackend(DynamixelConfig(bus.path), model)
+        good = b.read()
+        bus.faults = Faults(drop=1.0)
+        r = b.read()
+        assert not r.fresh.any() and np.array_equal(r.q, good.q)  # last good values kept
+        assert np.all(b.failures == 1)
+        bus.faults = Faults()
+        r = b.read()
+        assert not r.fresh.any()  # the read after a failure may be a late reply: stale
+        r = b.read()
+        assert r.all_fresh and np.all(b.failures == 0)
+        bus.faults = Faults(error=1.0)
+        b.read()
+        assert np.all(b.error_bits & dt.ERR_OVERLOAD)
+        b.close()
