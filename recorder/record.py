@@ -207,7 +207,7 @@ def record_sim(
     scene = Scene(model, ServoModel(model.stall_torque_nm, realistic=realistic))
     backend = SimBackend(scene)
     fall = FallDetector(backend, settle_hanging(backend, SETTLE_S))
-    with LogWriter(out, flush_interval_s=flush_interval_s) as writer:
+    with LogWriter(out, topics=schema.SIM_TOPICS, flush_interval_s=flush_interval_s) as writer:
         for name, data in run_metadata("sim", scenario, controller, controller_ref, 0).items():
             writer.add_metadata(name, data)
         run_info = {"servo": "realistic" if realistic else "ideal", "settle_s": str(SETTLE_S)}

@@ -13,6 +13,7 @@ from asterisk_logs.cli import (
     calibrate,
     controllers,
     demo,
+    emulate,
     logs,
     record,
     replay,
@@ -34,6 +35,7 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "replay": replay.register,
     "view": view.register,
     "demo": demo.register,
+    "emulate": emulate.register,
 }
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from asterisk_logs.cli.common import (
     add_geometry_option,
@@ -18,6 +19,14 @@ from asterisk_logs.errors import ParameterError
 from asterisk_logs.loop import TickEvent
 from asterisk_logs.scenarios import SCENARIOS, make_scenario
 
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from asterisk_logs.controllers.base import Controller
+    from asterisk_logs.geometry import RobotModel
+    from asterisk_logs.scenarios import Scenario
+    from recorder.record import RecordResult
+
 __all__ = ["register"]
 
 
@@ -29,7 +38,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "run a scenario and record every channel to an MCAP log",
         "asterisk record --scenario paper-lift --controller proposed --out run.mcap",
     )
-    p.add_argument("--backend", choices=("sim",), default="sim", help="robot (default: sim)")
+    p.add_argument(
+        "--backend", choices=("sim", "dynamixel"), default="sim", help="robot (default: sim)"
+    )
+    p.add_argument("--port", help="serial port of the Dynamixel bus (or an emulator's pty)")
+    p.add_argument("--baud", type=int, default=1_000_000, help="bus baud rate (dynamixel)")
     p.add_argument("--scenario", choices=SCENARIOS, default="paper-lift", help="what to do")
     p.add_argument("--controller", default="proposed", help="proposed, previous or module:Class")
     add_set_option(p)
@@ -56,8 +69,6 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk record``."""
-    from recorder.record import record_sim  # noqa: PLC0415 (MuJoCo only for this verb)
-
     out = Path(args.out)
     if out.exists() and not args.force:
         raise ParameterError(f"{out} exists", "choose another --out or add --force")
@@ -95,17 +106,7 @@ def run(args: argparse.Namespace) -> int:
         for o in observers:
             o(event)
 
-    result = record_sim(
-        model,
-        controller,
-        args.controller,
-        scenario,
-        out,
-        realistic=args.realistic,
-        geometry_path=args.geometry,
-        flush_interval_s=args.flush_interval,
-        progress=observe if observers else None,
-    )
+    result = _record(args, model, controller, scenario, out, observe if observers else None)
     if live is not None:
         live.flush()
         live.rec.flush()
@@ -123,3 +124,45 @@ def run(args: argparse.Namespace) -> int:
             f"({reason}{rose})"
         )
     return 0
+
+
+def _record(  # noqa: PLR0917 (internal)
+    args: argparse.Namespace,
+    model: RobotModel,
+    controller: Controller,
+    scenario: Scenario,
+    out: Path,
+    progress: Callable[[TickEvent], None] | None,
+) -> RecordResult:
+    """Record on the backend the arguments name."""
+    from recorder.record import record_sim  # noqa: PLC0415
+
+    if args.backend == "dynamixel":
+        if not args.port:
+            raise ParameterError("--backend dynamixel needs --port", "give the bus's serial port")
+        from asterisk_logs.dynamixel.backend import DynamixelConfig  # noqa: PLC0415
+        from recorder.hardware import record_dynamixel  # noqa: PLC0415
+
+        return record_dynamixel(
+            model,
+            controller,
+            args.controller,
+            scenario,
+            DynamixelConfig(args.port, baud=args.baud),
+            out,
+            geometry_path=args.geometry,
+            flush_interval_s=args.flush_interval,
+            progress=progress,
+        )
+    else:
+        return record_sim(
+            model,
+            controller,
+            args.controller,
+            scenario,
+            out,
+            realistic=args.realistic,
+            geometry_path=args.geometry,
+            flush_interval_s=args.flush_interval,
+            progress=progress,
+        )

@@ -73,6 +73,14 @@ class DynamixelBackend:
         self.failures = np.zeros(_N, dtype=np.int64)
         #: Error bits seen per servo since connect (overload 0x20, overheat 0x04, ...).
         self.error_bits = np.zeros(_N, dtype=np.int64)
+        #: Bus statistics: last read round trip [µs]; reads without reply; corrupt replies.
+        self.latency_us = np.zeros(_N)
+        self.timeouts = np.zeros(_N, dtype=np.int64)
+        self.corrupt = np.zeros(_N, dtype=np.int64)
+        #: Cycles longer than the period, and the last cycle's length [s].
+        self.overruns = 0
+        self.cycle_period_s = 0.0
+        self._cycle_start = 0
         self._suspect = np.zeros(_N, dtype=bool)
         self._q = np.zeros(_N)
         self._goal: FloatArray | None = None
@@ -131,12 +139,24 @@ class DynamixelBackend:
     def read(self) -> Reading:
         """Present positions of all joints; failed and possibly stale reads are not fresh."""
         c = self.config
+        now = time.monotonic_ns()
+        if self._cycle_start:
+            self.cycle_period_s = (now - self._cycle_start) * 1e-9
+            if now - self._cycle_start > self.period_ns * 1.02:
+                self.overruns += 1
+        self._cycle_start = now
         fresh = np.ones(_N, dtype=bool)
         addr = dt.REG["present_position"][0]
         for k, sid in enumerate(c.ids):
+            t0 = time.perf_counter_ns()
             data, result, error = self.packet.readTxRx(self.port, sid, addr, 2)
+            self.latency_us[k] = (time.perf_counter_ns() - t0) * 1e-3
             if result == sdk.COMM_SUCCESS and len(data) != 2:
                 result = sdk.COMM_RX_CORRUPT  # an error status without data (FACTS.md)
+            if result == sdk.COMM_RX_TIMEOUT:
+                self.timeouts[k] += 1
+            elif result == sdk.COMM_RX_CORRUPT:
+                self.corrupt[k] += 1
             value = data[0] | (data[1] << 8) if result == sdk.COMM_SUCCESS else 0
             self.error_bits[k] |= error if result == sdk.COMM_SUCCESS else 0
             if result != sdk.COMM_SUCCESS or self._suspect[k] or value > 1023:

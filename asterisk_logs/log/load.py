@@ -108,12 +108,23 @@ def _tf_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
     return out
 
 
+def _bus_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for field in ("latency_us", "timeouts", "corrupt", "error_bits"):
+        for j, name in enumerate(schema.JOINT_NAMES):
+            out[f"{field}/{name}"] = arr[field][:, j]
+    out["cycle_period_s"] = arr["cycle_period_s"]
+    out["overruns"] = arr["overruns"]
+    return out
+
+
 #: Schema name -> (fixed layout, columns of its structured array) for our channels.
 _FAST: dict[str, tuple[FixedLayout, Callable[[npt.NDArray[np.void]], dict[str, Any]]]] = {
     "sensor_msgs/msg/JointState": (schema.joint_state_layout(), _joint_columns),
     "asterisk_msgs/msg/ControllerState": (schema.CONTROLLER_STATE, _state_columns),
     "asterisk_msgs/msg/ContactForces": (schema.CONTACT_FORCES, _contact_columns),
     "tf2_msgs/msg/TFMessage": (schema.tf_layout(schema.robot_frames()), _tf_columns),
+    "asterisk_msgs/msg/BusStats": (schema.BUS_STATS, _bus_columns),
 }
 
 

@@ -17,7 +17,9 @@ Topics (schema; content):
   identity), ``body`` → ``leg{i}/coxa`` → ``leg{i}/femur`` → ``leg{i}/tibia`` → ``leg{i}/foot``;
 * ``/sim/contact_forces`` (asterisk_msgs/msg/ContactForces): simulation only: force of the rungs
   on each hook [N, world frame], the rung each hook touches, the body pose;
-* ``/events`` (rcl_interfaces/msg/Log): phase changes, faults, operator notes.
+* ``/events`` (rcl_interfaces/msg/Log): phase changes, faults, operator notes;
+* ``/bus/stats`` (asterisk_msgs/msg/BusStats): hardware only: per servo latency, timeouts,
+  corrupt replies, error bits; per cycle the period and the overruns of 17.6 ms.
 
 Metadata records: ``schema`` (``version``: major.minor; readers refuse another major),
 ``run`` (backend, scenario, software_version, start_wall_time_ns, seed, period_ns, phases),
@@ -32,12 +34,15 @@ from asterisk_logs.geometry import N_JOINTS, N_LEGS
 from asterisk_logs.log.cdr import Field, FixedLayout
 
 __all__ = [
+    "BUS_STATS",
     "CONTACT_FORCES",
     "CONTROLLER_STATE",
+    "HARDWARE_TOPICS",
     "JOINT_NAMES",
     "LINK_FRAMES",
     "MSGDEFS",
     "SCHEMA_VERSION",
+    "SIM_TOPICS",
     "TOPICS",
     "joint_state_layout",
     "tf_layout",
@@ -96,6 +101,17 @@ float64[3] body_position     # world frame [m]
 float64[4] body_orientation  # quaternion w x y z
 """
 
+_BUS_DEF = """
+# Dynamixel bus statistics of one control cycle (asterisk-logs log schema 1.x), servos in id order.
+builtin_interfaces/Time stamp
+float64[18] latency_us   # round trip of the servo's read this cycle [us]
+uint32[18] timeouts      # reads without reply so far
+uint32[18] corrupt       # replies with a bad checksum or no data so far
+uint32[18] error_bits    # status error bits seen so far (OR)
+float64 cycle_period_s   # time since the previous cycle started [s]
+uint32 overruns          # cycles longer than 17.6 ms so far
+"""
+
 _JOINT_STATE_DEF = (
     "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\n"
     "float64[] effort\n"
@@ -137,6 +153,7 @@ MSGDEFS: dict[str, str] = {
         ("geometry_msgs/Quaternion", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"),
     ),
     "rcl_interfaces/msg/Log": _msgdef(_LOG_DEF, ("builtin_interfaces/Time", _TIME)),
+    "asterisk_msgs/msg/BusStats": _msgdef(_BUS_DEF, ("builtin_interfaces/Time", _TIME)),
 }
 
 #: Topic -> schema name.
@@ -148,7 +165,11 @@ TOPICS: dict[str, str] = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/sim/contact_forces": "asterisk_msgs/msg/ContactForces",
     "/events": "rcl_interfaces/msg/Log",
+    "/bus/stats": "asterisk_msgs/msg/BusStats",
 }
+#: Channels of a simulation log and of a hardware log.
+SIM_TOPICS = tuple(t for t in TOPICS if t != "/bus/stats")
+HARDWARE_TOPICS = tuple(t for t in TOPICS if t != "/sim/contact_forces")
 
 _STAMP = (Field("stamp_sec", "i"), Field("stamp_nanosec", "I"))
 
@@ -181,6 +202,18 @@ def _controller_state_layout() -> FixedLayout:
 
 #: /controller/state: the ControllerState buffer (STATE_LAYOUT order) then the scalars.
 CONTROLLER_STATE = _controller_state_layout()
+#: /bus/stats.
+BUS_STATS = FixedLayout(
+    [
+        *_STAMP,
+        Field("latency_us", "d", 18),
+        Field("timeouts", "I", 18),
+        Field("corrupt", "I", 18),
+        Field("error_bits", "I", 18),
+        Field("cycle_period_s", "d"),
+        Field("overruns", "I"),
+    ]
+)
 #: /sim/contact_forces.
 CONTACT_FORCES = FixedLayout(
     [

@@ -42,7 +42,7 @@ def _rosbags_messages(path: Path) -> dict[str, list[object]]:
 def test_every_channel_decodes_with_rosbags_to_our_values(recorded: RecordResult) -> None:
     log = open_log(recorded.path)
     theirs = _rosbags_messages(recorded.path)
-    assert set(theirs) == set(schema.TOPICS)
+    assert set(theirs) == set(schema.SIM_TOPICS)
     frames = log.frames()
     for topic in ("/joint_states", "/joint_commands", "/joint_commands/requested"):
         frame = frames[topic]

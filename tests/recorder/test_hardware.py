@@ -1,0 +1,81 @@
+"""Recording through the Dynamixel backend on the bus emulator: the same log as in simulation
+plus /bus/stats; replay and view work on it; a dying servo ends in a safe stop."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import dynamixel_sdk.port_handler as port_handler
+import pytest
+
+from asterisk_logs.cli import main
+from asterisk_logs.controllers import make_controller
+from asterisk_logs.dynamixel import table as dt
+from asterisk_logs.dynamixel.backend import DynamixelConfig
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.log import schema
+from asterisk_logs.log.load import open_log
+from asterisk_logs.scenarios import hold
+from recorder.hardware import record_dynamixel
+from sim.emulator import BusEmulator
+
+
+@pytest.fixture(autouse=True)
+def short_timeouts(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(port_handler, "LATENCY_TIMER", 6)
+
+
+def test_record_on_the_bus_gives_the_simulation_schema_plus_bus_stats(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "hw.mcap"
+    with BusEmulator() as bus:
+        argv = ["record", "--backend", "dynamixel", "--port", bus.path, "--scenario", "hold"]
+        assert main([*argv, "--duration", "0.5", "--out", str(out)]) == 0
+    log = open_log(out, strict=True)
+    assert set(log.topics) == set(schema.HARDWARE_TOPICS)
+    assert log.metadata["run"]["backend"] == "dynamixel"
+    stats = log.frame("/bus/stats")
+    assert len(stats) == len(log.frame("/controller/state")) == 28
+    assert (stats.filter(like="timeouts/") == 0).all().all()
+    assert stats["latency_us/leg0/j1"].min() > 0
+    capsys.readouterr()
+    assert main(["replay", str(out), "--json"]) == 0
+    assert '"identical": true' in capsys.readouterr().out
+    assert main(["view", str(out), "--save", str(tmp_path / "hw.rrd")]) == 0
+
+
+def test_a_servo_dying_mid_run_ends_in_a_safe_stop(model: RobotModel, tmp_path: Path) -> None:
+    out = tmp_path / "dying.mcap"
+    with BusEmulator() as bus:
+        timer = threading.Timer(0.3, lambda: bus.servos.pop(7))  # servo 7 goes silent
+        timer.start()
+        result = record_dynamixel(
+            model,
+            make_controller("proposed", model),
+            "proposed",
+            hold(5.0),
+            DynamixelConfig(bus.path),
+            out,
+            hold_s=0.1,
+        )
+        timer.join()
+        remaining = bus.servos[8].table
+        assert dt.get(remaining, "torque_enable") == 0  # torque off after the hold
+    assert result.outcome.stop_reason == "safe stop: servo 7 did not answer 5 times"
+    log = open_log(out, strict=True)  # finished cleanly
+    events = list(log.frame("/events")["msg"])
+    assert events[-1] == "end: safe stop: servo 7 did not answer 5 times"
+    state = log.frame("/controller/state")
+    assert len(state) >= 3 and list(state["tick"]) == list(range(len(state)))
+    # The ticks after the servo went silent were held (no controller step) but still logged.
+    joints = log.frame("/joint_states")
+    assert len(joints) >= len(state) + 5
+
+
+def test_bad_port_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["record", "--backend", "dynamixel", "--port", "/dev/nonexistent", "--out"]
+    assert main([*argv, str(tmp_path / "x.mcap")]) == 2
+    assert "cannot open /dev/nonexistent" in capsys.readouterr().err
+    assert main(["record", "--backend", "dynamixel", "--out", str(tmp_path / "y.mcap")]) == 2
