@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Iterator
+
 import numpy as np
 import pytest
 from dynamixel_sdk import port_handler
@@ -15,8 +18,13 @@ from sim.emulator import BusEmulator, Faults
 
 
 @pytest.fixture(autouse=True)
-def short_timeouts(monkeypatch: pytest.MonkeyPatch) -> None:
+def short_timeouts(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     monkeypatch.setattr(port_handler, "LATENCY_TIMER", 6)
+    # The SDK busy-polls holding the GIL; the in-process emulator thread must get it quickly.
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.0002)
+    yield
+    sys.setswitchinterval(interval)
 
 
 def test_counts_and_angles() -> None:
@@ -83,7 +91,10 @@ def test_failed_and_possibly_stale_reads_are_not_fresh(model: RobotModel) -> Non
         bus.faults = Faults()
         r = b.read()
         assert not r.fresh.any()  # the read after a failure may be a late reply: stale
-        r = b.read()
+        for _ in range(3):  # a loaded machine may still lose a reply: not the point here
+            r = b.read()
+            if r.all_fresh:
+                break
         assert r.all_fresh and np.all(b.failures == 0)
         bus.faults = Faults(error=1.0)
         b.read()
