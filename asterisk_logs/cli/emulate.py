@@ -22,6 +22,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--baud", type=int, default=1_000_000, help="the servos' baud rate")
     p.add_argument("--return-delay", type=int, default=0, help="return delay time (x 2 µs)")
     p.add_argument("--faults", default="", help="drop=P,corrupt=P,late=P,wrong_id=P,error=P")
+    p.add_argument(
+        "--sim",
+        choices=("hold", "paper-lift"),
+        help="software in the loop: the servos drive the MuJoCo robot, hanging in the start "
+        "posture of the lift (both scenarios start there; the recorder picks the motion)",
+    )
+    p.add_argument("--realistic", action="store_true", help="realistic servo model (--sim)")
     p.set_defaults(func=run)
 
 
@@ -30,10 +37,18 @@ def run(args: argparse.Namespace) -> int:
     from sim.emulator import BusEmulator, parse_faults  # noqa: PLC0415
 
     faults = parse_faults(args.faults)
+    model = None
+    if args.sim:
+        from asterisk_logs.geometry import default_model  # noqa: PLC0415
+        from sim.sil import SilModel  # noqa: PLC0415
+
+        model = SilModel(default_model(), realistic=args.realistic)
     stop = threading.Event()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.set())
-    with BusEmulator(baud=args.baud, faults=faults, return_delay=args.return_delay) as bus:
+    with BusEmulator(
+        baud=args.baud, faults=faults, return_delay=args.return_delay, model=model
+    ) as bus:
         print(bus.path, flush=True)
         print(
             f"serving 18 DX-117 servos at {args.baud} bps on {bus.path}; Ctrl-C stops", flush=True
@@ -41,4 +56,7 @@ def run(args: argparse.Namespace) -> int:
         while not stop.wait(0.5):
             pass
         print(f"stopped: {bus.stats}", flush=True)
+        if model is not None:
+            z = model.backend.truth().body_pos[2] - model.z0
+            print(f"the simulated body rose {z * 1e3:.1f} mm", flush=True)
     return 0

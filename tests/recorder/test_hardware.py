@@ -86,3 +86,33 @@ def test_bad_port_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main([*argv, str(tmp_path / "x.mcap")]) == 2
     assert "cannot open /dev/nonexistent" in capsys.readouterr().err
     assert main(["record", "--backend", "dynamixel", "--out", str(tmp_path / "y.mcap")]) == 2
+
+
+def test_software_in_the_loop_paper_lift(model: RobotModel, tmp_path: Path) -> None:
+    """The Dynamixel backend drives the simulated robot through the wire protocol (real time,
+    about 11 s); the log replays like a simulation log."""
+    from asterisk_logs.scenarios import make_scenario  # noqa: PLC0415
+    from replay.replay import replay  # noqa: PLC0415
+    from sim.sil import SilModel  # noqa: PLC0415
+
+    sil = SilModel(model)
+    out = tmp_path / "sil.mcap"
+    ctl = make_controller("proposed", model)
+    with BusEmulator(model=sil) as bus:
+        result = record_dynamixel(
+            model,
+            ctl,
+            "proposed",
+            make_scenario("paper-lift", ctl, 0.3),
+            DynamixelConfig(bus.path),
+            out,
+        )
+    assert result.outcome.stop_reason is None and result.outcome.ticks == 600
+    rise = sil.backend.truth().body_pos[2] - sil.z0
+    assert rise == pytest.approx(0.3, abs=0.03)
+    stats = open_log(out).frame("/bus/stats")
+    # In one process the SDK's busy polling, the emulator and the physics share the GIL: a few
+    # cycles overrun 17.6 ms here (as separate processes, `asterisk emulate --sim` + `asterisk
+    # record`, none did). The lift still completes, as checked above.
+    assert stats["overruns"].iloc[-1] <= 60
+    assert replay(out).report["identical"] is True
