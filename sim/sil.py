@@ -59,11 +59,18 @@ class SilModel:
                 self._steps = due - most
             if due > self._steps:
                 self._step(due - self._steps)
-            q = self.backend.read().q.reshape(-1)
-            for i, angle in zip(self._ids, q.tolist(), strict=True):
-                count = dt.to_counts(angle)
+            reading = self.backend.read()
+            stall = self.backend.scene.servo.stall_torque_nm
+            for i, angle, torque in zip(
+                self._ids,
+                reading.q.reshape(-1).tolist(),
+                reading.effort.reshape(-1).tolist(),
+                strict=True,
+            ):
                 table = bus.servos[i].table
-                dt.put(table, "present_position", count)
+                dt.put(table, "present_position", dt.to_counts(angle))
+                load = min(round(abs(torque) / stall * 1023), 1023) | (0x400 if torque < 0 else 0)
+                dt.put(table, "present_load", load)
 
     def _step(self, n: int) -> None:
         import mujoco  # noqa: PLC0415

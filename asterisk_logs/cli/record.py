@@ -42,7 +42,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--backend", choices=("sim", "dynamixel"), default="sim", help="robot (default: sim)"
     )
     p.add_argument("--port", help="serial port of the Dynamixel bus (or an emulator's pty)")
-    p.add_argument("--baud", type=int, default=1_000_000, help="bus baud rate (dynamixel)")
+    p.add_argument("--baud", type=int, help="bus baud rate (dynamixel; default 1,000,000)")
+    p.add_argument(
+        "--bus-config", metavar="FILE.toml", help="Dynamixel config: ids, signs, zeros, compliance"
+    )
     p.add_argument("--scenario", choices=SCENARIOS, default="paper-lift", help="what to do")
     p.add_argument("--controller", default="proposed", help="proposed, previous or module:Class")
     add_set_option(p)
@@ -138,17 +141,25 @@ def _record(  # noqa: PLR0917 (internal)
     from recorder.record import record_sim  # noqa: PLC0415
 
     if args.backend == "dynamixel":
-        if not args.port:
-            raise ParameterError("--backend dynamixel needs --port", "give the bus's serial port")
-        from asterisk_logs.dynamixel.backend import DynamixelConfig  # noqa: PLC0415
+        import dataclasses  # noqa: PLC0415
+
+        from asterisk_logs.dynamixel.backend import DynamixelConfig, load_config  # noqa: PLC0415
         from recorder.hardware import record_dynamixel  # noqa: PLC0415
 
+        if args.bus_config:
+            config = load_config(args.bus_config, port=args.port)
+        elif args.port:
+            config = DynamixelConfig(args.port)
+        else:
+            raise ParameterError("--backend dynamixel needs --port", "give the bus's serial port")
+        if args.baud:
+            config = dataclasses.replace(config, baud=args.baud)
         return record_dynamixel(
             model,
             controller,
             args.controller,
             scenario,
-            DynamixelConfig(args.port, baud=args.baud),
+            config,
             out,
             geometry_path=args.geometry,
             flush_interval_s=args.flush_interval,

@@ -15,7 +15,10 @@ marked stale too. ``failures`` counts consecutive failures per servo.
 from __future__ import annotations
 
 import time
+import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import dynamixel_sdk as sdk
 import numpy as np
@@ -26,7 +29,7 @@ from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
 from asterisk_logs.kinematics import FloatArray
 
-__all__ = ["BusError", "DynamixelBackend", "DynamixelConfig"]
+__all__ = ["BusError", "DynamixelBackend", "DynamixelConfig", "load_config"]
 
 _N = N_LEGS * N_JOINTS
 #: Attempts of a set-up ping or write before the backend gives up.
@@ -35,6 +38,48 @@ RETRIES = 3
 
 class BusError(AsteriskError):
     """The servo bus cannot be used (port, missing or wrong servos)."""
+
+
+def load_config(path: str | Path, port: str | None = None) -> DynamixelConfig:
+    """A :class:`DynamixelConfig` from a TOML file (``[bus]`` port, baud, return_delay;
+    ``[servos]`` ids, signs, zeros (18 each, leg-major); ``[compliance]`` margin, slope, punch;
+    ``[safety]`` max_step_rad, torque_off_on_close). ``port`` overrides the file's."""
+    p = Path(path)
+    try:
+        doc = tomllib.loads(p.read_text("utf-8"))
+    except OSError as err:
+        raise BusError(f"cannot read {p}: {err.strerror}", "check the path") from err
+    except tomllib.TOMLDecodeError as err:
+        raise BusError(f"{p} is not valid TOML ({err})", "fix the syntax") from err
+    bus, servos = doc.get("bus", {}), doc.get("servos", {})
+    comp, safety = doc.get("compliance", {}), doc.get("safety", {})
+    kwargs: dict[str, Any] = {}
+    try:
+        kwargs["port"] = port or str(bus["port"])
+    except KeyError as err:
+        raise BusError(f"{p}: [bus] port is missing", 'add port = "/dev/ttyUSB0"') from err
+    for key in ("baud", "return_delay"):
+        if key in bus:
+            kwargs[key] = int(bus[key])
+    for key in ("ids", "signs", "zeros"):
+        if key in servos:
+            values = tuple(int(v) for v in servos[key])
+            if len(values) != _N:
+                raise BusError(f"{p}: [servos] {key} has {len(values)} values", "give 18")
+            kwargs[key] = values
+    if any(s not in (-1, 1) for s in kwargs.get("signs", ())):
+        raise BusError(f"{p}: [servos] signs must be +1 or -1", "fix the signs")
+    if comp:
+        kwargs["compliance"] = Compliance(
+            margin=int(comp.get("margin", 1)),
+            slope=int(comp.get("slope", 32)),
+            punch=int(comp.get("punch", 32)),
+        )
+    if "max_step_rad" in safety:
+        kwargs["max_step_rad"] = float(safety["max_step_rad"])
+    if "torque_off_on_close" in safety:
+        kwargs["torque_off_on_close"] = bool(safety["torque_off_on_close"])
+    return DynamixelConfig(**kwargs)
 
 
 @dataclass(frozen=True)
@@ -81,6 +126,13 @@ class DynamixelBackend:
         self.overruns = 0
         self.cycle_period_s = 0.0
         self._cycle_start = 0
+        #: Slow channels, one servo per cycle in turn: load as torque [N·m] (from present load,
+        #: ±1023 = the maximum torque), supply voltage [V], temperature [°C]; NaN until read.
+        self.effort = np.full(_N, np.nan)
+        self.voltage_v = np.full(_N, np.nan)
+        self.temperature_c = np.full(_N, np.nan)
+        self._slow = 0
+        self._stall_nm = model.stall_torque_nm
         self._suspect = np.zeros(_N, dtype=bool)
         self._q = np.zeros(_N)
         self._goal: FloatArray | None = None
@@ -166,14 +218,28 @@ class DynamixelBackend:
                 continue
             self.failures[k] = 0
             self._q[k] = dt.from_counts(value, c.signs[k], c.zeros[k])
+        self._read_slow()
         shape = (N_LEGS, N_JOINTS)
         return Reading(
             t_ns=time.monotonic_ns() - self._t0,
             q=self._q.reshape(shape).copy(),
             dq=np.full(shape, np.nan),
-            effort=np.full(shape, np.nan),
+            effort=self.effort.reshape(shape).copy(),
             fresh=fresh.reshape(shape),
         )
+
+    def _read_slow(self) -> None:
+        """Load, voltage and temperature of one servo (the next in turn): 2 short reads."""
+        k = self._slow
+        self._slow = (k + 1) % _N
+        sid = self.config.ids[k]
+        load, result, _ = self.packet.readTxRx(self.port, sid, dt.REG["present_load"][0], 4)
+        if result == sdk.COMM_SUCCESS and len(load) == 4:
+            raw = load[0] | (load[1] << 8)
+            magnitude = (raw & 0x3FF) / 1023 * self._stall_nm
+            self.effort[k] = -magnitude if raw & 0x400 else magnitude
+            self.voltage_v[k] = load[2] / 10
+            self.temperature_c[k] = load[3]
 
     def write(self, q_cmd: FloatArray) -> None:
         """SYNC_WRITE the goals, clamped to the joint limits and the maximum change per cycle."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -99,4 +100,42 @@ def test_failed_and_possibly_stale_reads_are_not_fresh(model: RobotModel) -> Non
         bus.faults = Faults(error=1.0)
         b.read()
         assert np.all(b.error_bits & dt.ERR_OVERLOAD)
+        b.close()
+
+
+def test_config_file(tmp_path: Path) -> None:
+    from asterisk_logs.dynamixel.backend import load_config  # noqa: PLC0415
+
+    path = tmp_path / "bus.toml"
+    signs = [1, -1, 1] * 6
+    path.write_text(
+        '[bus]\nport = "/dev/ttyUSB0"\nbaud = 57600\nreturn_delay = 10\n'
+        f"[servos]\nsigns = {signs}\n"
+        "[compliance]\nmargin = 0\nslope = 64\n[safety]\nmax_step_rad = 0.02\n"
+    )
+    c = load_config(path)
+    assert (c.port, c.baud, c.return_delay, c.max_step_rad) == ("/dev/ttyUSB0", 57600, 10, 0.02)
+    assert c.signs == tuple(signs) and c.compliance.slope == 64 and c.ids[0] == 1
+    assert load_config(path, port="/dev/pts/3").port == "/dev/pts/3"
+    path.write_text("[servos]\nids = [1, 2]\n[bus]\nport = 'x'\n")
+    with pytest.raises(BusError, match="ids has 2 values"):
+        load_config(path)
+    path.write_text("[servos]\n")
+    with pytest.raises(BusError, match="port is missing"):
+        load_config(path)
+
+
+def test_load_voltage_temperature_in_turn(model: RobotModel) -> None:
+    with BusEmulator() as bus:
+        for k, s in enumerate(bus.servos.values()):
+            dt.put(s.table, "present_load", 0x400 | 512 if k == 1 else 256)
+        b = DynamixelBackend(DynamixelConfig(bus.path), model)
+        r = b.read()
+        assert np.isnan(r.effort.reshape(-1)[1:]).all()  # one servo per cycle
+        for _ in range(17):
+            r = b.read()
+        e = r.effort.reshape(-1)
+        assert e[0] == pytest.approx(256 / 1023 * model.stall_torque_nm)
+        assert e[1] == pytest.approx(-512 / 1023 * model.stall_torque_nm)
+        assert b.voltage_v[3] == 12.0 and b.temperature_c[3] == 35
         b.close()
