@@ -139,3 +139,43 @@ def test_load_voltage_temperature_in_turn(model: RobotModel) -> None:
         assert e[1] == pytest.approx(-512 / 1023 * model.stall_torque_nm)
         assert b.voltage_v[3] == 12.0 and b.temperature_c[3] == 35
         b.close()
+
+
+@pytest.mark.parametrize("kind", ["drop", "corrupt", "wrong_id", "late"])
+def test_every_fault_kind_gives_stale_readings_never_wrong_ones(
+    model: RobotModel, kind: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Under each fault, a reading marked fresh is the servo's true position; faults are counted."""
+    if kind == "late":  # the SDK's real timeout, so a 40 ms late reply lands on the next request
+        monkeypatch.setattr(port_handler, "LATENCY_TIMER", 16)
+    with BusEmulator() as bus:
+        b = DynamixelBackend(DynamixelConfig(bus.path, max_step_rad=10.0), model)
+        q0 = lift_postures(model, 2).q[0]
+        for _ in range(20):  # settle the ideal servos at q0
+            b.write(q0)
+            b.read()
+            b.wait_period()
+        bus.faults = Faults(**{kind: 0.3}, seed=3)
+        q1 = q0 + 0.2  # move: a stale value would now differ from the truth
+        stale = 0
+        for _ in range(3):  # the ideal servos reach q1 within about a cycle
+            b.write(q1)
+            b.read()
+            b.wait_period()
+        for _ in range(12):
+            b.write(q1)
+            r = b.read()
+            b.wait_period()
+            truth = np.array(
+                [
+                    dt.from_counts(dt.get(bus.servos[i].table, "present_position"))
+                    for i in b.config.ids
+                ]
+            ).reshape(6, 3)
+            stale += int((~r.fresh).sum())
+            # A fresh value is the position (to a count); an old reply taken as new would be q0's.
+            assert np.all(np.abs(r.q[r.fresh] - truth[r.fresh]) <= dt.RAD_PER_COUNT)
+        assert stale > 0
+        counted = b.timeouts.sum() + b.corrupt.sum()
+        assert counted > 0
+        b.close()
