@@ -2,7 +2,8 @@
 
 The same loop drives the simulation and the real robot. Per tick: read, step the controller with
 the scenario's d_move, write the commands, tell the observers, wait for the next period. An
-observer (recorder, summary, fall detector) may end the run by returning a reason.
+observer (recorder, summary, fall detector) may end the run by returning a reason; a controller
+with a ``stop_reason`` (the climbing gait) ends it by setting one ("done": finished).
 
 A reading with stale joints (a failed servo read) is not given to the controller: the last
 commands are held for that tick and its d_move is not applied (observers see ``held=True``).
@@ -82,5 +83,12 @@ def run(
             reason = observe(event)
             if reason is not None:
                 return RunOutcome(ticks, reason, tick, time.perf_counter() - t0, held_ticks)
+        # A gait ends the run itself: "done", or the fault that stopped it.
+        ended = getattr(controller, "stop_reason", None)
+        if ended is not None:
+            reason = None if ended == "done" else str(ended)
+            return RunOutcome(
+                ticks, reason, tick if reason else None, time.perf_counter() - t0, held_ticks
+            )
         backend.wait_period()
     return RunOutcome(ticks, None, None, time.perf_counter() - t0, held_ticks)

@@ -41,7 +41,7 @@ class HookShape:
     """
 
     rod_radius_m: float = 0.003
-    gap_m: float = 0.0005
+    gap_m: float = 0.0025
     half_width_m: float = 0.012
     depth: float = 1.0
 
@@ -63,6 +63,9 @@ class Scene:
     substeps: int = 8
     hook: HookShape = field(default_factory=HookShape)
     friction: float = 0.5
+    #: Start at the end of a lift (gait phase 1: the upper legs on the rung at the body centre)
+    #: instead of before it (phase 5, paper IV-D).
+    start_at_lift_end: bool = False
 
     def __post_init__(self) -> None:
         if not 2 <= self.n_rungs <= 50:
@@ -95,11 +98,13 @@ class Scene:
         """World z of every rung: the lower legs' rung at the start is at body height h."""
         spacing = self.model.ladder.rung_spacing_m
         z_lower = self.base_height_m + self.model.upper_rung_end_height_m
+        if self.start_at_lift_end:
+            z_lower -= spacing
         return [z_lower + (k - self.lower_rung) * spacing for k in range(self.n_rungs)]
 
     def start_posture(self) -> FloatArray:
-        """Joint angles (6, 3) at the start of the lift: hooks at the rung centres."""
-        q: FloatArray = lift_postures(self.model, 2).q[0]
+        """Joint angles (6, 3) at the start (or end) of the lift: hooks at the rung centres."""
+        q: FloatArray = lift_postures(self.model, 2).q[1 if self.start_at_lift_end else 0]
         return q
 
 
@@ -136,7 +141,7 @@ def to_mjcf(scene: Scene) -> str:
     rung_r = m.ladder.rung_diameter_m / 2.0
     d = m.ladder.body_distance_m
     reach = hook.rod_radius_m + rung_r + hook.gap_m
-    sides = hook_closed_sides(m, scene.start_posture())
+    sides = hook_closed_sides(m, lift_postures(m, 2).q[0])
     width = 0.35
     lines = [
         '<mujoco model="asterisk_ladder">',

@@ -137,12 +137,17 @@ class FootSpaceController:
         return self._state
 
     # ------------------------------------------------------------- memory
-    def reset(self, q_measured: FloatArray) -> None:
-        """Start from the measured posture: commanded foot positions := measured ones."""
+    def reset(self, q_measured: FloatArray, q_commanded: FloatArray | None = None) -> None:
+        """Start from the measured posture: commanded foot positions := measured ones.
+
+        ``q_commanded``: take over from servos already holding these goals (a gait switching
+        the controller on mid-run): p_d := their foot positions, so the legs keep their load.
+        """
         q = np.asarray(q_measured, dtype=np.float64)
-        p_d = self._k.forward(q)
-        self._p_d_flat = p_d.ravel().tolist()
-        self._z_ref = self.initial_reference(p_d)
+        p = self._k.forward(q)
+        held = p if q_commanded is None else self._k.forward(np.asarray(q_commanded, np.float64))
+        self._p_d_flat = held.ravel().tolist()
+        self._z_ref = self.initial_reference(p)
         self._tick = 0
         self._state = None
 

@@ -64,12 +64,12 @@ class ControllerState:
     Scalars: ``f_x1``, ``f_x2`` [N]; ``e_zsum`` [m]; ``p_ave`` (2, 2) average (x, z) of the
     supporting legs of the upper and of the lower rung [m]; ``d_move`` [m per sample];
     ``z_ref`` reference of the body motion [m] (proposed: Σ d_move; previous: p̂_dz3, the ideal
-    position of the mid lower foot).
+    position of the mid lower foot). ``phase``, ``role``: set by a gait (else None).
 
     The arrays are read-only views of ``values`` (:data:`STATE_LAYOUT`).
     """
 
-    __slots__ = ("d_move", "e_zsum", "f_x1", "f_x2", "tick", "values", "z_ref")
+    __slots__ = ("d_move", "e_zsum", "f_x1", "f_x2", "phase", "role", "tick", "values", "z_ref")
 
     ARRAY_FIELDS: ClassVar[tuple[str, ...]] = tuple(name for name, _ in STATE_LAYOUT)
     SCALAR_FIELDS: ClassVar[tuple[str, ...]] = (
@@ -90,6 +90,8 @@ class ControllerState:
         e_zsum: float,
         d_move: float,
         z_ref: float,
+        phase: int | None = None,
+        role: tuple[int, ...] | None = None,
     ) -> None:
         if values.shape != (STATE_SIZE,) or values.dtype != np.float64:
             raise ValueError(f"values must be float64 of shape ({STATE_SIZE},), got {values.shape}")
@@ -101,6 +103,10 @@ class ControllerState:
         self.e_zsum = e_zsum
         self.d_move = d_move
         self.z_ref = z_ref
+        #: A gait's phase index and per-leg roles (:mod:`asterisk_logs.gait`); None for a
+        #: controller on its own (the scenario then gives the phase; every leg supports).
+        self.phase = phase
+        self.role = role
 
     @classmethod
     def from_arrays(cls, **fields: object) -> ControllerState:
@@ -179,9 +185,13 @@ class ControllerState:
 
     def identical(self, other: ControllerState) -> bool:
         """Bit-for-bit equality of every field."""
-        return self.values.tobytes() == other.values.tobytes() and all(
-            np.asarray(getattr(self, n)).tobytes() == np.asarray(getattr(other, n)).tobytes()
-            for n in self.SCALAR_FIELDS
+        return (
+            self.values.tobytes() == other.values.tobytes()
+            and all(
+                np.asarray(getattr(self, n)).tobytes() == np.asarray(getattr(other, n)).tobytes()
+                for n in self.SCALAR_FIELDS
+            )
+            and (self.phase, self.role) == (other.phase, other.role)
         )
 
     def __repr__(self) -> str:

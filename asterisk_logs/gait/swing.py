@@ -1,0 +1,168 @@
+"""Leg transfer (paper III-B phases 2-4, III-C): where the next rung is, and the swing path.
+
+Everything is in the body frame, in the leg's vertical plane (x towards the ladder, z up): a leg
+at the ladder posture keeps its foot at y = the y of its J1, so a swing is a path in (x, z).
+
+**The ladder from proprioception.** A seated hook's centre is on its rung's axis, and the rungs
+are parallel lines ``l`` apart, so the measured feet of the seated legs locate every rung in the
+body frame, including the one a swinging leg goes to (:func:`locate_ladder`). This follows the
+body's offset, pitch, yaw and sag as the other legs carry the load.
+
+**Swing path.** A seated hook leaves its rung through its open side: the foot moves ``clearance``
+along its supporting direction s_d (the closed side of the U, paper IV-B), then passes the
+rungs at ``side_clearance`` in front of (x < d) or behind (x > d) the rung plane, crossing the
+plane only half-way between rungs, and ends ``clearance`` along the target posture's s_d from
+the next rung, from where it approaches the rung against s_d until the hook seats.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["LadderEstimate", "locate_ladder", "sample_path", "swing_waypoints"]
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class LadderEstimate:
+    """The ladder in the body frame: rung k at lateral position y has its axis at
+    x = x0 + x_y·y + x_k·k·l, z = z0 + z_y·y + z_k·k·l [m] (k = 0: the reference rung).
+
+    ``x_y``/``z_y``: the body's yaw and roll against the rungs; (``x_k``, ``z_k``): the unit
+    direction of the ladder (its pitch).
+    """
+
+    x0: float
+    x_y: float
+    x_k: float
+    z0: float
+    z_y: float
+    z_k: float
+    spacing: float
+
+    def at(self, rung: int, y: float) -> Point:
+        """(x, z) of rung ``rung``'s axis at lateral position ``y`` [m]."""
+        kl = rung * self.spacing
+        return (self.x0 + self.x_y * y + self.x_k * kl, self.z0 + self.z_y * y + self.z_k * kl)
+
+
+#: Ridge weight that keeps the tilts at 0 where the seated feet do not determine them [1].
+_RIDGE = 1e-3
+
+
+#: Residual [m] beyond which a hook's entry counts less (Huber weights): a hook that has slid
+#: in its U, or sits beside its rung, must not pull the estimate of the others.
+_HUBER_M = 0.003
+
+
+def locate_ladder(
+    seated: Sequence[tuple[float, float, float, int, float, float, float, float]],
+    spacing: float,
+) -> LadderEstimate:
+    """The ladder from the seated hooks, by robust weighted least squares.
+
+    Each entry: the hook centre (x, y, z), its rung index, a unit direction (u_x, u_z) in the
+    leg plane, the expected offset of the rung's axis from the hook centre along it, and the
+    weight of that. A hook that holds a rung in its U pins the rung across the U (along the
+    tibia) to within the U's play, whatever its load; along the U (its supporting direction)
+    only when the load presses the rung onto the U's base, one play out. The caller gives one
+    entry per direction. The rungs are parallel and ``spacing`` apart, so the entries locate
+    every rung at once (the body's offset, yaw, roll and pitch against the ladder); tilts left
+    open stay near 0 (a small ridge). Entries that disagree with the rest by more than 3 mm
+    are down-weighted (Huber, three rounds).
+    """
+    if not seated:
+        raise ValueError("locating the ladder needs at least one seated hook")
+    w0 = np.array([f[7] for f in seated], dtype=np.float64)
+    y = np.array([f[1] for f in seated])
+    kl = np.array([f[3] * spacing for f in seated], dtype=np.float64)
+    ux = np.array([f[4] for f in seated])
+    uz = np.array([f[5] for f in seated])
+    proj = ux * np.array([f[0] for f in seated]) + uz * np.array([f[2] for f in seated])
+    proj += np.array([f[6] for f in seated])
+    ridge = _RIDGE * np.sqrt(max(float(np.sum(w0)), 1e-12))
+    reg = ridge * np.array([[0, 1, 0, 0, 0], [0, 0, 1, 0, 0], [0, 0, 0, 0, 1]], float)
+    z_k = 1.0
+    sol = np.zeros(5)
+    w = w0.copy()
+    for _ in range(3):
+        # u·rung = ux (x0 + x_y y + x_k kl) + uz (z0 + z_y y + z_k kl)
+        a = np.column_stack((ux, ux * y, ux * kl, uz, uz * y))
+        b = proj - uz * z_k * kl
+        sw = np.sqrt(w)[:, None]
+        sol = np.linalg.lstsq(
+            np.vstack((a * sw, reg)), np.concatenate((b * sw[:, 0], np.zeros(3))), rcond=None
+        )[0]
+        z_k = math.sqrt(max(1.0 - float(sol[2]) ** 2, 0.0))
+        r = np.abs(a @ sol + uz * z_k * kl - proj)
+        w = w0 * np.minimum(1.0, _HUBER_M / np.maximum(r, 1e-12))
+    x0, x_y, x_k, z0, z_y = (float(v) for v in sol)
+    return LadderEstimate(x0, x_y, x_k, z0, z_y, z_k, spacing)
+
+
+def swing_waypoints(
+    exit_point: Point,
+    approach: Point,
+    rung_x: tuple[float, float],
+    z_between: float,
+    side_clearance: float,
+    free_side: float = 0.0,
+) -> list[Point]:
+    """Corner points of the swing from the hook's ``exit_point`` to its ``approach`` point.
+
+    Both points lie clear of their rungs (the hook has left through its open side, or waits to
+    enter it). ``rung_x``: the x of the old and of the next rung (the rung plane in the body
+    frame; it leans when the body pitches); ``z_between`` a height between the two rungs where
+    the path may cross the rung plane. A point beside its rung (in front, x < rung, or behind)
+    stays on that side; a point above or below its rung passes on ``free_side`` (+1 behind, -1
+    in front; 0: the other end's side, the front if both are free). Vertical moves pass the
+    rungs ``side_clearance`` clear.
+    Returns [exit_point, ..., approach].
+    """
+    ex, ap = exit_point, approach
+    x_old, x_new = rung_x
+
+    def side_of(p: Point, x_rung: float) -> float:
+        off = p[0] - x_rung
+        return 0.0 if abs(off) < 0.5 * side_clearance else math.copysign(1.0, off)
+
+    def passing_x(p: Point, side: float, rungs: tuple[float, ...]) -> float:
+        if side > 0:
+            return max(p[0], max(rungs) + side_clearance)
+        return min(p[0], min(rungs) - side_clearance)
+
+    sa, sb = side_of(ex, x_old), side_of(ap, x_new)
+    ta = sa or free_side or sb or -1.0
+    tb = sb or free_side or ta
+    # One vertical pass goes by both rungs; crossing between them, each pass by one.
+    both = (x_old, x_new)
+    xa = passing_x(ex, ta, both if ta == tb else (x_old,))
+    xb = passing_x(ap, tb, both if ta == tb else (x_new,))
+    pts = [ex, (xa, ex[1])]
+    if ta != tb:  # cross the rung plane half-way between the rungs
+        pts += [(xa, z_between), (xb, z_between)]
+    pts += [(xb, ap[1]), ap]
+    out = [pts[0]]
+    for p in pts[1:]:
+        if math.dist(p, out[-1]) > 1e-9:
+            out.append(p)
+    return out
+
+
+def sample_path(points: Sequence[Point], step: float) -> list[Point]:
+    """Points along the polyline ``points`` at most ``step`` apart, ending on the last point."""
+    if step <= 0:
+        raise ValueError("step must be positive")
+    out = [points[0]]
+    for a, b in itertools.pairwise(points):
+        n = max(1, math.ceil(math.dist(a, b) / step))
+        out += [
+            (a[0] + (b[0] - a[0]) * j / n, a[1] + (b[1] - a[1]) * j / n) for j in range(1, n + 1)
+        ]
+    return out
