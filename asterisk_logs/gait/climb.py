@@ -29,6 +29,7 @@ leg then holds, and the run ends with the fault named.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -58,6 +59,8 @@ PAIRS = ((1, 2), (0, 3), (5, 4))
 _HOLD, _LIFT, _DONE = 0, 4, 5
 _STANCE, _UNLOAD, _UNHOOK, _SWING, _APPROACH = range(5)
 _OURS = "ours (gait design, docs/gait.md)"
+#: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
+_PRESS_TICKS = 5
 #: Samples a leg waits, released or at its approach point, before its hook moves near a rung.
 _SETTLE_TICKS = 10
 #: Paper IV-D: d_move of the proposed method during the lift [m per sample].
@@ -110,7 +113,9 @@ class GaitParams(ControllerParams):
         "striking the rung (the prongs reach 11 mm past the rung axis), not the U's base",
     )
     search_step: float = param(
-        0.002, "m", _OURS + ": lateral step between approach tries (the U's mouth is 3 mm wide)"
+        0.0035,
+        "m",
+        _OURS + ": lateral step between approach tries (the U's mouth is 2 hook_play = 5 mm)",
     )
     tries: float = param(
         15, "1", _OURS + ": approach tries per leg before the gait stops (+-14 mm)"
@@ -217,6 +222,8 @@ class ClimbGait:
         self._baseline = 0.0
         self._baseline_across = 0.0
         self._trim = 0.0
+        self._press = 0
+        self._press_across = 0.0
         self._rung_point = (0.0, 0.0)
         self._aim = (0.0, 0.0)
         self._s = 0.0
@@ -497,21 +504,33 @@ class ClimbGait:
             self._path = sample_path([here, start], self._approach_step)[1:]
             return
         pressed = against - self._baseline
-        if pressed > g.caught_error:  # stuck far out: a prong's tip stands on the rung
+        if pressed > g.caught_error and not self._press:  # a prong's tip stands on the rung
             if not self._tries:  # the tip pushed the foot across, towards the rung's side
                 self._shift = -1.0 if across >= self._baseline_across else 1.0
             self._retry(leg, f"struck the rung with a prong {self._s * 1e3:.0f} mm out")
             return
         # Contact near the rung estimate is the U's base; farther out the rung is still
-        # sliding along a prong's rounded tip into the mouth: go on pushing.
-        if pressed > g.seat_error and self._s <= g.seat_depth:
+        # sliding along a prong's rounded tip into the mouth: go on pushing. A contact is
+        # proven by pressing on: the base holds firm, the outside of a prong slides off.
+        if self._press == 0 and pressed > g.seat_error and self._s <= g.seat_depth:
+            self._press = 1
+            self._press_across = across
+        elif self._press:
+            self._press += 1
+        if self._press > _PRESS_TICKS:
+            slid = across - self._press_across
+            if abs(slid) > 2.0 * g.hook_play or pressed < g.seat_error + 0.001:
+                self._press = 0
+                self._retry(leg, f"met something that gave way ({slid * 1e3:+.1f} mm across)")
+                return
             self.events.append(
                 f"gait: leg {leg} seated on rung {self._rung[leg]:+d} "
                 f"(try {self._tries + 1}, error {against * 1e3:.1f} mm)"
             )
             self._role[leg] = _STANCE
+            self._press = 0
             self._pair_at += 1
-            # It holds the goals of its last command (at the contact).
+            # It holds the goals of its last command (pressed onto the rung).
             self._p_d[i : i + 3] = self._tk.foot(leg, self._q_cmd)
             return
         s_next = self._s - self._approach_step
@@ -571,7 +590,8 @@ class ClimbGait:
     def _ladder(self, feet: Flat, e: Flat, support: Flat, exclude: int) -> LadderEstimate:
         """The ladder located from the hooks of the legs in stance (relative rung indices).
 
-        Every holding hook pins its rung across its U (weight 1, within ``hook_play``); a hook
+        A loaded holding hook (E above ``release_error``) pins its rung across its U (weight 1,
+        within ``hook_play``), an unloaded one less surely (0.1: it may have drifted off); a hook
         whose error presses the rung onto the base of its U (E above ``release_error``, along
         -s_d) pins it along the U too, ``hook_play`` out from the centre (1); otherwise weakly
         (0.01: the rung may sit anywhere in the U's channel).
@@ -587,7 +607,8 @@ class ClimbGait:
             on_base = err > self.gait.release_error and -(ex * sx + ez * sz) > 0.8 * err
             foot = (feet[i], feet[i + 1], feet[i + 2], self._rung[leg])
             play = self.gait.hook_play
-            seated.append((*foot, -sz, sx, 0.0, 1.0))
+            loaded = err > self.gait.release_error
+            seated.append((*foot, -sz, sx, 0.0, 1.0 if loaded else 0.1))
             seated.append((*foot, sx, sz, play if on_base else -play, 1.0 if on_base else 0.01))
         return locate_ladder(seated, self.model.ladder.rung_spacing_m)
 
@@ -622,8 +643,14 @@ class ClimbGait:
         here = (self._p_d[3 * leg], self._p_d[3 * leg + 2])
         between = 0.5 * (self._rung_point[1] + target[1])
         rung_x = (self._rung_point[0], target[0])
-        for free in (0.0, -1.0, 1.0):  # the natural sides, then in front, then behind
-            pts = swing_waypoints(here, ap, rung_x, between, self.gait.side_clearance, free)
+        # The natural sides, then in front, then behind; wide of the rungs if the leg reaches.
+        # The path comes in ``side_clearance`` / 2 farther out than the approach point, then
+        # moves straight onto it along the U: the hook's prongs pass well clear of the rung.
+        side_c = self.gait.side_clearance
+        far = self._hook_point(leg, target, c + 0.5 * side_c)
+        entry = [far, ap] if far is not None else [ap]
+        for clear, free in itertools.product((1.25 * side_c, side_c), (0.0, -1.0, 1.0)):
+            pts = swing_waypoints(here, entry[0], rung_x, between, clear, free) + entry[1:]
             if all(self._reachable(leg, p) for p in sample_path(pts, 0.01)):
                 break
         else:
@@ -641,6 +668,7 @@ class ClimbGait:
         self._aim = self._rung_point
         self._tries = 0
         self._shift = 1.0
+        self._press = 0
         self._retract = False
         self._rung[leg] += 1
         self._role[leg] = _APPROACH
