@@ -59,6 +59,13 @@ PAIRS = ((1, 2), (0, 3), (5, 4))
 _HOLD, _LIFT, _DONE = 0, 4, 5
 _STANCE, _UNLOAD, _UNHOOK, _SWING, _APPROACH = range(5)
 _OURS = "ours (gait design, docs/gait.md)"
+#: Farthest the rung of a released hook is taken to lie from the hook's centre towards the
+#: U's mouth [m] (about half the prongs' length past the rung axis).
+_CHANNEL_M = 0.008
+#: Largest body motion per sample while the lift settles onto the transfer height [m].
+_TRIM_STEP_M = 0.0005
+#: Tries to unhook a leg: in line with the rung, then the U's play to either side.
+_UNHOOK_TRIES = 3
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
 _PRESS_TICKS = 5
 #: Samples a leg waits, released or at its approach point, before its hook moves near a rung.
@@ -134,8 +141,12 @@ class GaitParams(ControllerParams):
         0.020, "m", "paper r (IV-D): a holding leg stops pushing in x at this error"
     )
     hold_ticks: float = param(30, "samples", _OURS + ": phase 1 length")
-    still_ticks: float = param(60, "samples", _OURS + " (paper IV-D: 200, from rest)")
-    settle_ticks: float = param(40, "samples", _OURS + ": after the lift, d_move = 0")
+    still_ticks: float = param(200, "samples", "paper IV-D: d_move = 0 for 200 samples first")
+    settle_ticks: float = param(
+        60,
+        "samples",
+        _OURS + ": after the lift, the body settles onto the transfer height (<= 0.5 mm/sample)",
+    )
     timeout_ticks: float = param(400, "samples", _OURS + ": longest unload or approach")
 
     def __post_init__(self) -> None:
@@ -222,6 +233,11 @@ class ClimbGait:
         self._baseline = 0.0
         self._baseline_across = 0.0
         self._trim = 0.0
+        self._unhook_try = 0
+        self._backing = False
+        self._replan = False
+        self._exit_base = (0.0, 0.0)
+        self._s0 = 0.0
         self._press = 0
         self._press_across = 0.0
         self._rung_point = (0.0, 0.0)
@@ -367,6 +383,18 @@ class ClimbGait:
         self._lift_tick += 1
         sched = self.lift_schedule
         d_move = sched[k] if k < len(sched) else 0.0
+        settling = k >= len(sched) - int(self.gait.settle_ticks)
+        if settling and self._state is not None:
+            # Finish at the height the next transfers work at: the rung the upper legs now
+            # hold at the middle of the crossover window, as the hooks locate it.
+            st0 = self._state
+            ladder = self._ladder(
+                st0.p.ravel().tolist(), st0.e.ravel().tolist(), st0.s_d.ravel().tolist(), -1
+            )
+            lo, hi = self.hold_window_m
+            top = max(self._rung[leg] for leg in range(N_LEGS) if self._upper[leg])
+            off = ladder.at(top, 0.0)[1] - 0.5 * (lo + hi)
+            d_move = -max(-_TRIM_STEP_M, min(_TRIM_STEP_M, 0.1 * off))
         q_cmd = self.inner.step(q, d_move)
         st = self.inner.state
         self._q_cmd = q_cmd.ravel().tolist()
@@ -407,54 +435,90 @@ class ClimbGait:
                 self.events.append(f"gait: leg {leg} released (E {err * 1e3:.1f} mm)")
                 self._s = 0.0
                 self._sub_tick = 0
+                self._unhook_try = 0
+                self._backing = False
                 self._role[leg] = _UNHOOK
             elif self._sub_tick > g.timeout_ticks:
                 self._fault(f"leg {leg} did not release (E stays {err * 1e3:.1f} mm)")
         elif role == _UNHOOK:
-            if self._sub_tick <= _SETTLE_TICKS:  # the body comes to rest, the hook stays
-                # The rung in the U: across the U at the hook's centre (the U pins it there);
-                # along the U's channel, where an unloaded hook lets it drift, where the
-                # other hooks put it.
-                est = self._ladder(feet, e, support, leg).at(self._rung[leg], feet[i + 1])
-                sx, sz = support[2 * leg], support[2 * leg + 1]
-                along = (est[0] - feet[i]) * sx + (est[1] - feet[i + 2]) * sz
-                along = min(max(along, -g.clearance), g.hook_play)  # inside the U
-                self._rung_point = (feet[i] + along * sx, feet[i + 2] + along * sz)
-                self._trim = 0.0
-                return
-            if err > g.caught_error:
-                self._fault(f"leg {leg} caught on its rung while unhooking")
-                return
-            # Keep the rung in the middle of the U as it slides out: the leg's own weight
-            # sags the foot as it reaches out, so the command is trimmed across the U until the
-            # measured hook centre is in line with the rung (integral action).
-            sx, sz = support[2 * leg], support[2 * leg + 1]
-            rx, rz = self._rung_point
-            self._trim += g.unload_gain * ((rx - feet[i]) * -sz + (rz - feet[i + 2]) * sx)
-            aim = (rx - self._trim * sz, rz + self._trim * sx)
-            s_next = min(self._s + self._approach_step, g.clearance)
-            point = self._hook_point(leg, aim, s_next)
-            if point is None and s_next > self._s:
-                # At the edge of the workspace (a stretched leg): the nearest reachable point,
-                # if it still takes the hook away from the rung.
-                point = self._reached(leg, self._hook_point(leg, aim, s_next, False))
-                s_next = math.dist(point, aim)
-                if s_next < self._s + 0.3 * self._approach_step:
-                    point = None
-            if point is not None and s_next > self._s:
-                self._s = s_next
-                self._set_foot(leg, point)
-            elif self._s >= g.min_clearance:
-                self._plan_swing(leg, feet, e, support)
-            else:
-                self._fault(f"leg {leg} cannot leave its rung: no exit within reach")
+            self._unhook_tick(leg, feet, e, support, err)
         elif role == _SWING:
-            if err > g.caught_error:
+            if self._replan:
+                self._plan_swing(leg, feet, e, support)
+            elif err > g.caught_error:
                 self._fault(f"leg {leg} struck something while swinging (E {err * 1e3:.1f} mm)")
             elif not self._follow(leg):
                 self._plan_approach(leg, feet, e, support)
         elif role == _APPROACH:
             self._approach_tick(leg, e)
+
+    def _unhook_tick(self, leg: int, feet: Flat, e: Flat, support: Flat, err: float) -> None:
+        """Out of the U along its axis; a hook that catches backs in and tries again aside.
+
+        The rung sits across the U at the hook's centre (the U pins it there) and along the
+        U's channel, where an unloaded hook lets it drift, where the other hooks put it. The
+        command is trimmed across the U so that the measured hook centre stays in line with
+        the rung (the leg's own weight sags the foot as it reaches out). A hook whose error
+        reaches ``caught_error`` rubs a prong on the rung: it moves back in and leaves again
+        ``hook_play`` to one side, then to the other.
+        """
+        g = self.gait
+        i = 3 * leg
+        sx, sz = support[2 * leg], support[2 * leg + 1]
+        if self._sub_tick <= _SETTLE_TICKS:  # the body comes to rest, the hook stays
+            if self._unhook_try == 0:
+                est = self._ladder(feet, e, support, leg).at(self._rung[leg], feet[i + 1])
+                along = (est[0] - feet[i]) * sx + (est[1] - feet[i + 2]) * sz
+                along = min(max(along, -_CHANNEL_M), g.hook_play)  # inside the U
+                self._exit_base = (feet[i] + along * sx, feet[i + 2] + along * sz)
+                self._s0 = -along  # the exit starts where the hook is
+            off = (0.0, g.hook_play, -g.hook_play)[self._unhook_try]
+            bx, bz = self._exit_base
+            self._rung_point = (bx - off * sz, bz + off * sx)
+            self._s = self._s0
+            self._trim = 0.0
+            return
+        rx, rz = self._rung_point
+        if self._backing:  # back into the U, to try aside
+            s_next = self._s - self._approach_step
+            point = self._hook_point(leg, self._rung_point, max(s_next, self._s0))
+            if s_next > self._s0 and point is not None:
+                self._s = s_next
+                self._set_foot(leg, point)
+                return
+            self._backing = False
+            self._unhook_try += 1
+            self._sub_tick = 0
+            return
+        if err > g.caught_error:
+            if self._unhook_try + 1 >= _UNHOOK_TRIES:
+                self._fault(f"leg {leg} caught on its rung while unhooking, on every try")
+            else:
+                self.events.append(f"gait: leg {leg} caught on its rung: backs in, tries aside")
+                self._backing = True
+            return
+        self._trim += g.unload_gain * ((rx - feet[i]) * -sz + (rz - feet[i + 2]) * sx)
+        aim = (rx - self._trim * sz, rz + self._trim * sx)
+        s_next = min(self._s + self._approach_step, g.clearance)
+        point = self._hook_point(leg, aim, s_next)
+        if point is None and s_next > self._s:
+            # At the edge of the workspace (a stretched leg): out of the U at up to 40 deg
+            # off its axis, the turn nearest the axis the leg reaches.
+            here = (self._p_d[i], self._p_d[i + 2])
+            step = self._approach_step
+            for turn in (0.35, -0.35, 0.7, -0.7):
+                c, sn = math.cos(turn), math.sin(turn)
+                cand = (here[0] + step * (c * sx - sn * sz), here[1] + step * (sn * sx + c * sz))
+                if self._reachable(leg, cand):
+                    point, s_next = cand, self._s + step * c
+                    break
+        if point is not None and s_next > self._s:
+            self._s = s_next
+            self._set_foot(leg, point)
+        elif self._s >= g.min_clearance:
+            self._plan_swing(leg, feet, e, support)
+        else:
+            self._fault(f"leg {leg} cannot leave its rung: no exit within reach")
 
     def _approach_tick(self, leg: int, e: Flat) -> None:
         """Guarded move onto the rung; a prong striking it, or no contact, is retried aside.
@@ -638,8 +702,17 @@ class ClimbGait:
         while (ap := self._hook_point(leg, target, c)) is None and c > self.gait.min_clearance:
             c -= 0.003
         if ap is None:
-            self._fault(f"leg {leg}: the next rung is out of reach")
+            # Wait where the hook is: the holding legs bring the body to the height this leg
+            # works at (_hold_height) meanwhile.
+            if self._role[leg] != _SWING:
+                self._role[leg] = _SWING
+                self._sub_tick = 0
+            self._path = []
+            self._replan = True
+            if self._sub_tick > self.gait.timeout_ticks:
+                self._fault(f"leg {leg}: the next rung stays out of reach")
             return
+        self._replan = False
         here = (self._p_d[3 * leg], self._p_d[3 * leg + 2])
         between = 0.5 * (self._rung_point[1] + target[1])
         rung_x = (self._rung_point[0], target[0])

@@ -52,8 +52,11 @@ class LadderEstimate:
         return (self.x0 + self.x_y * y + self.x_k * kl, self.z0 + self.z_y * y + self.z_k * kl)
 
 
-#: Ridge weight that keeps the tilts at 0 where the seated feet do not determine them [1].
-_RIDGE = 1e-3
+#: How well one entry locates its rung [m] (the U's play), and the spread of the body's tilts
+#: against the ladder expected without data [1] (0.05: 3 deg): the prior that keeps the tilts
+#: near 0 where the seated hooks do not determine them.
+_ENTRY_SD = 0.0025
+_TILT_SD = 0.05
 
 
 #: Residual [m] beyond which a hook's entry counts less (Huber weights): a hook that has slid
@@ -73,8 +76,8 @@ def locate_ladder(
     tibia) to within the U's play, whatever its load; along the U (its supporting direction)
     only when the load presses the rung onto the U's base, one play out. The caller gives one
     entry per direction. The rungs are parallel and ``spacing`` apart, so the entries locate
-    every rung at once (the body's offset, yaw, roll and pitch against the ladder); tilts left
-    open stay near 0 (a small ridge). Entries that disagree with the rest by more than 3 mm
+    every rung at once (the body's offset, yaw, roll and pitch against the ladder); a prior
+    keeps the tilts near 0 (3 deg) where the entries leave them open. Entries that disagree with the rest by more than 3 mm
     are down-weighted (Huber, three rounds).
     """
     if not seated:
@@ -86,7 +89,9 @@ def locate_ladder(
     uz = np.array([f[5] for f in seated])
     proj = ux * np.array([f[0] for f in seated]) + uz * np.array([f[2] for f in seated])
     proj += np.array([f[6] for f in seated])
-    ridge = _RIDGE * np.sqrt(max(float(np.sum(w0)), 1e-12))
+    # Prior: the body square to the ladder, each tilt 0 +- _TILT_SD, against entries good to
+    # _ENTRY_SD (a pseudo-observation per tilt, weighted by the ratio of the two).
+    ridge = _ENTRY_SD / _TILT_SD
     reg = ridge * np.array([[0, 1, 0, 0, 0], [0, 0, 1, 0, 0], [0, 0, 0, 0, 1]], float)
     z_k = 1.0
     sol = np.zeros(5)
