@@ -64,6 +64,10 @@ _OURS = "ours (gait design, docs/gait.md)"
 _CHANNEL_M = 0.008
 #: Largest body motion per sample while the lift settles onto the transfer height [m].
 _TRIM_STEP_M = 0.0005
+#: Knee bend [rad] an unhooking leg keeps (or the bend it has, if less): 15 deg.
+_MIN_BEND_RAD = 0.26
+#: Samples over which a released foot rises by ``unload_rise``.
+_RISE_TICKS = 20
 #: Tries to unhook a leg: in line with the rung, then the U's play to either side.
 _UNHOOK_TRIES = 3
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
@@ -128,6 +132,9 @@ class GaitParams(ControllerParams):
         15, "1", _OURS + ": approach tries per leg before the gait stops (+-14 mm)"
     )
     unload_gain: float = param(0.2, "1", _OURS + ": per sample, command -> measured foot")
+    unload_rise: float = param(
+        0.003, "m", _OURS + ": the released foot rises this much relative to the body"
+    )
     unload_ticks: float = param(
         40, "samples", _OURS + ": shortest unload; the holding legs square the body meanwhile"
     )
@@ -430,6 +437,10 @@ class ClimbGait:
         elif role == _UNLOAD:
             for j in (i, i + 2):
                 self._p_d[j] += g.unload_gain * (feet[j] - self._p_d[j])
+            # A nearly straight leg carries weight with hardly any servo error (the load runs
+            # along the leg): the foot also rises off the rung's top, ``unload_rise`` in all.
+            if self._sub_tick <= _RISE_TICKS:
+                self._p_d[i + 2] += g.unload_rise / _RISE_TICKS
             self._quiet = self._quiet + 1 if err < g.release_error else 0
             if self._quiet >= 3 and self._sub_tick >= g.unload_ticks:
                 self.events.append(f"gait: leg {leg} released (E {err * 1e3:.1f} mm)")
@@ -501,6 +512,9 @@ class ClimbGait:
         aim = (rx - self._trim * sz, rz + self._trim * sx)
         s_next = min(self._s + self._approach_step, g.clearance)
         point = self._hook_point(leg, aim, s_next)
+        bend = min(_MIN_BEND_RAD, abs(self._q_cmd[i + 2]))  # no straighter than now
+        if point is not None and not self._reachable(leg, point, bend):
+            point = None  # a compliant servo cannot push a nearly straight leg further out
         if point is None and s_next > self._s:
             # At the edge of the workspace (a stretched leg): out of the U at up to 40 deg
             # off its axis, the turn nearest the axis the leg reaches.
@@ -509,7 +523,7 @@ class ClimbGait:
             for turn in (0.35, -0.35, 0.7, -0.7):
                 c, sn = math.cos(turn), math.sin(turn)
                 cand = (here[0] + step * (c * sx - sn * sz), here[1] + step * (sn * sx + c * sz))
-                if self._reachable(leg, cand):
+                if self._reachable(leg, cand, bend):
                     point, s_next = cand, self._s + step * c
                     break
         if point is not None and s_next > self._s:
@@ -689,12 +703,13 @@ class ClimbGait:
         _, support = self._tk.forward(q)
         return support[2 * leg], support[2 * leg + 1]
 
-    def _reachable(self, leg: int, point: tuple[float, float]) -> bool:
+    def _reachable(self, leg: int, point: tuple[float, float], bend: float = 0.0) -> bool:
+        """The leg reaches ``point`` (with its knee bent at least ``bend`` [rad])."""
         targets = list(self._p_d)
         targets[3 * leg] = point[0]
         targets[3 * leg + 2] = point[1]
-        _, ok = self._tk.inverse(targets, self._q_cmd[0::3])
-        return ok[leg] == 1.0
+        q, ok = self._tk.inverse(targets, self._q_cmd[0::3])
+        return ok[leg] == 1.0 and abs(q[3 * leg + 2]) >= bend
 
     def _plan_swing(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         target = self._target(leg, feet, e, support)
@@ -715,7 +730,7 @@ class ClimbGait:
         self._replan = False
         here = (self._p_d[3 * leg], self._p_d[3 * leg + 2])
         between = 0.5 * (self._rung_point[1] + target[1])
-        rung_x = (self._rung_point[0], target[0])
+        rungs = (self._rung_point, target)
         # The natural sides, then in front, then behind; wide of the rungs if the leg reaches.
         # The path comes in ``side_clearance`` / 2 farther out than the approach point, then
         # moves straight onto it along the U: the hook's prongs pass well clear of the rung.
@@ -723,7 +738,7 @@ class ClimbGait:
         far = self._hook_point(leg, target, c + 0.5 * side_c)
         entry = [far, ap] if far is not None else [ap]
         for clear, free in itertools.product((1.25 * side_c, side_c), (0.0, -1.0, 1.0)):
-            pts = swing_waypoints(here, entry[0], rung_x, between, clear, free) + entry[1:]
+            pts = swing_waypoints(here, entry[0], rungs, between, clear, free) + entry[1:]
             if all(self._reachable(leg, p) for p in sample_path(pts, 0.01)):
                 break
         else:

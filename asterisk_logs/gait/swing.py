@@ -111,10 +111,10 @@ def locate_ladder(
     return LadderEstimate(x0, x_y, x_k, z0, z_y, z_k, spacing)
 
 
-def swing_waypoints(
+def swing_waypoints(  # noqa: PLR0917 (one geometric problem)
     exit_point: Point,
     approach: Point,
-    rung_x: tuple[float, float],
+    rungs: tuple[Point, Point],
     z_between: float,
     side_clearance: float,
     free_side: float = 0.0,
@@ -122,25 +122,25 @@ def swing_waypoints(
     """Corner points of the swing from the hook's ``exit_point`` to its ``approach`` point.
 
     Both points lie clear of their rungs (the hook has left through its open side, or waits to
-    enter it). ``rung_x``: the x of the old and of the next rung (the rung plane in the body
-    frame; it leans when the body pitches); ``z_between`` a height between the two rungs where
-    the path may cross the rung plane. A point beside its rung (in front, x < rung, or behind)
-    stays on that side; a point above or below its rung passes on ``free_side`` (+1 behind, -1
-    in front; 0: the other end's side, the front if both are free). Vertical moves pass the
-    rungs ``side_clearance`` clear.
-    Returns [exit_point, ..., approach].
+    enter it). ``rungs``: (x, z) of the old and of the next rung's axis (the rung plane in the
+    body frame leans when the body pitches); ``z_between`` a height between the two rungs
+    where the path may cross the rung plane. A point beside its rung (in front, x < rung, or
+    behind) stays on that side; a point above or below its rung first moves on away from it to
+    ``side_clearance``, then passes on ``free_side`` (+1 behind, -1 in front; 0: the other
+    end's side, the front if both are free). Vertical moves pass the rungs ``side_clearance``
+    clear. Returns [exit_point, ..., approach].
     """
     ex, ap = exit_point, approach
-    x_old, x_new = rung_x
+    (x_old, z_old), (x_new, _) = rungs
 
     def side_of(p: Point, x_rung: float) -> float:
         off = p[0] - x_rung
         return 0.0 if abs(off) < 0.5 * side_clearance else math.copysign(1.0, off)
 
-    def passing_x(p: Point, side: float, rungs: tuple[float, ...]) -> float:
+    def passing_x(p: Point, side: float, xs: tuple[float, ...]) -> float:
         if side > 0:
-            return max(p[0], max(rungs) + side_clearance)
-        return min(p[0], min(rungs) - side_clearance)
+            return max(p[0], max(xs) + side_clearance)
+        return min(p[0], min(xs) - side_clearance)
 
     sa, sb = side_of(ex, x_old), side_of(ap, x_new)
     ta = sa or free_side or sb or -1.0
@@ -149,7 +149,12 @@ def swing_waypoints(
     both = (x_old, x_new)
     xa = passing_x(ex, ta, both if ta == tb else (x_old,))
     xb = passing_x(ap, tb, both if ta == tb else (x_new,))
-    pts = [ex, (xa, ex[1])]
+    pts = [ex]
+    z_a = ex[1]
+    if not sa and abs(ex[1] - z_old) < side_clearance:  # above or below it: away first
+        z_a = z_old + math.copysign(side_clearance, ex[1] - z_old)
+        pts.append((ex[0], z_a))
+    pts.append((xa, z_a))
     if ta != tb:  # cross the rung plane half-way between the rungs
         pts += [(xa, z_between), (xb, z_between)]
     pts += [(xb, ap[1]), ap]
