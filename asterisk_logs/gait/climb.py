@@ -737,8 +737,9 @@ class ClimbGait:
         side_c = self.gait.side_clearance
         far = self._hook_point(leg, target, c + 0.5 * side_c)
         entry = [far, ap] if far is not None else [ap]
-        for clear, free in itertools.product((1.25 * side_c, side_c), (0.0, -1.0, 1.0)):
-            pts = swing_waypoints(here, entry[0], rungs, between, clear, free) + entry[1:]
+        for clear, free in itertools.product((1.25, 1.0, 0.8), (0.0, -1.0, 1.0)):
+            pts = swing_waypoints(here, entry[0], rungs, between, clear * side_c, free)
+            pts += entry[1:]
             if all(self._reachable(leg, p) for p in sample_path(pts, 0.01)):
                 break
         else:

@@ -111,6 +111,11 @@ def locate_ladder(
     return LadderEstimate(x0, x_y, x_k, z0, z_y, z_k, spacing)
 
 
+#: Height above or below a rung's axis at which a hook passes it sideways [m]: the prongs reach
+#: 15 mm from the hook's centre, the rung 6.35 mm from its axis, 6 mm to spare.
+_PASS_OVER_M = 0.028
+
+
 def swing_waypoints(  # noqa: PLR0917 (one geometric problem)
     exit_point: Point,
     approach: Point,
@@ -126,7 +131,7 @@ def swing_waypoints(  # noqa: PLR0917 (one geometric problem)
     body frame leans when the body pitches); ``z_between`` a height between the two rungs
     where the path may cross the rung plane. A point beside its rung (in front, x < rung, or
     behind) stays on that side; a point above or below its rung first moves on away from it to
-    ``side_clearance``, then passes on ``free_side`` (+1 behind, -1 in front; 0: the other
+    28 mm (the prongs reach 15 mm out of the hook's centre, the rung 6 mm), then passes on ``free_side`` (+1 behind, -1 in front; 0: the other
     end's side, the front if both are free). Vertical moves pass the rungs ``side_clearance``
     clear. Returns [exit_point, ..., approach].
     """
@@ -151,8 +156,9 @@ def swing_waypoints(  # noqa: PLR0917 (one geometric problem)
     xb = passing_x(ap, tb, both if ta == tb else (x_new,))
     pts = [ex]
     z_a = ex[1]
-    if not sa and abs(ex[1] - z_old) < side_clearance:  # above or below it: away first
-        z_a = z_old + math.copysign(side_clearance, ex[1] - z_old)
+    over = _PASS_OVER_M
+    if not sa and abs(ex[1] - z_old) < over:  # above or below it: away first
+        z_a = z_old + math.copysign(over, ex[1] - z_old)
         pts.append((ex[0], z_a))
     pts.append((xa, z_a))
     if ta != tb:  # cross the rung plane half-way between the rungs
