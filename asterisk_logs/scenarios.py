@@ -5,6 +5,10 @@
   d_move = 0, then d_move = -1 mm per sample until the body has risen one rung spacing. The
   previous method's reference moves at 0.067 m/s instead (IV-E.2), -1.18 mm per 17.6 ms sample.
   A settling tail of d_move = 0 follows, so the end state is not caught mid-motion.
+* ``climb``: the gait of paper III-B (:mod:`asterisk_logs.gait`) from the same start: the lift,
+  then (hold, left, mid and right pairs to the next rungs, lift) until ``rungs`` lifts are done.
+  The gait moves the body itself, so the schedule is only a budget of ticks; the run ends when
+  the gait is done (or stops on a fault).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.previous import ThreeLegController
 from asterisk_logs.errors import ParameterError
 
-__all__ = ["SCENARIOS", "Scenario", "hold", "make_scenario", "paper_lift"]
+__all__ = ["SCENARIOS", "Scenario", "climb", "hold", "make_scenario", "paper_lift", "prepare"]
 
 #: Paper IV-D: samples of d_move = 0 before the lift.
 STILL_SAMPLES = 200
@@ -42,16 +46,24 @@ class Scenario:
     lift_start: int
     lift_end: int
     period_ns: int = CONTROL_PERIOD_NS
+    #: Phase names when a gait reports the phase itself (the controller state's ``phase``).
+    phase_names: tuple[str, ...] | None = None
+    #: Rungs the body climbs (a simulated ladder needs that many above the start).
+    rungs: int = 1
 
     @property
     def phases(self) -> tuple[str, ...]:
         """Names of the phases :meth:`phase` returns (hold: one; lifts: still, lift, settle)."""
+        if self.phase_names is not None:
+            return self.phase_names
         if self.lift_start >= self.ticks:
             return (self.name,)
         return ("still", "lift", "settle")
 
     def phase(self, tick: int) -> int:
-        """Index into :attr:`phases` of the phase ``tick`` is in."""
+        """Index into :attr:`phases` of the phase ``tick`` is in (a gait's: see its state)."""
+        if self.phase_names is not None:
+            return 0
         if self.lift_start >= self.ticks or tick < self.lift_start:
             return 0
         return 1 if tick < self.lift_end else 2
@@ -114,8 +126,52 @@ def make_scenario(
                 min(scenario.lift_end, ticks),
             )
         return scenario
+    if name == "climb":
+        raise ParameterError("scenario 'climb' needs its gait", "use scenarios.prepare()")
     raise ParameterError(f"unknown scenario {name!r}", f"choose one of {', '.join(SCENARIOS)}")
 
 
+#: Control ticks a climb may take per rung before the run ends anyway (about 2 min; a cycle
+#: takes 35-60 s).
+CLIMB_TICKS_PER_RUNG = 7000
+
+
+def climb(rungs: int, duration_s: float | None = None) -> Scenario:
+    """The climbing gait's budget of ticks for ``rungs`` lifts (``duration_s`` caps it)."""
+    from asterisk_logs.gait.climb import PHASES  # noqa: PLC0415 (gait imports controllers)
+
+    if not 1 <= rungs <= 20:
+        raise ParameterError(f"--rungs {rungs}", "give 1..20 rungs")
+    ticks = rungs * CLIMB_TICKS_PER_RUNG
+    if duration_s is not None:
+        ticks = min(ticks, max(1, round(duration_s / (CONTROL_PERIOD_NS * 1e-9))))
+    return Scenario("climb", (0.0,) * ticks, 0, ticks, phase_names=PHASES, rungs=rungs)
+
+
+def prepare(
+    name: str,
+    controller: Controller,
+    rung_spacing_m: float,
+    duration_s: float | None = None,
+    rungs: int = 3,
+    gait_overrides: dict[str, str] | None = None,
+) -> tuple[Scenario, Controller]:
+    """The scenario ``name`` and the controller that runs it: for ``climb``, the gait around
+    ``controller`` (a force-distribution controller), else ``controller`` itself."""
+    if name != "climb":
+        return make_scenario(name, controller, rung_spacing_m, duration_s), controller
+    from asterisk_logs.controllers.footspace import FootSpaceController  # noqa: PLC0415
+    from asterisk_logs.gait.climb import ClimbGait, GaitParams  # noqa: PLC0415
+
+    if not isinstance(controller, FootSpaceController):
+        raise ParameterError(
+            f"controller {controller.name!r} cannot run the climbing gait",
+            "give a controller derived from FootSpaceController (proposed, previous or a "
+            "subclass of them)",
+        )
+    params = GaitParams(rungs=rungs).with_overrides(gait_overrides or {})
+    return climb(int(params.rungs), duration_s), ClimbGait(controller, params)
+
+
 #: Scenario names the CLI offers.
-SCENARIOS = ("hold", "paper-lift")
+SCENARIOS = ("hold", "paper-lift", "climb")

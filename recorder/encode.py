@@ -70,6 +70,7 @@ class StateEncoder:
         self._head = layout.offset("stamp_sec")
         self._values = layout.offset("p")
         self._tail = layout.offset("f_x1")
+        self._role = layout.offset("role")
 
     def encode(self, t_ns: int, state: ControllerState, phase: int, held: bool) -> bytes:
         """One message for ``state`` (``held``: the controller did not step this tick)."""
@@ -80,6 +81,8 @@ class StateEncoder:
         _STATE_TAIL.pack_into(
             buf, self._tail, state.f_x1, state.f_x2, state.e_zsum, state.d_move, state.z_ref
         )
+        if state.role is not None:
+            buf[self._role : self._role + 6] = bytes(state.role)
         return bytes(buf)
 
 

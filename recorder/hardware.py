@@ -112,7 +112,7 @@ def record_dynamixel(  # noqa: PLR0917 (the recording's settings)
             w.add_attachment(
                 "geometry.toml", "application/toml", geometry_file_bytes(geometry_path), 0
             )
-            log = LogObserver(w, backend, model, scenario)
+            log = LogObserver(w, backend, model, scenario, controller=controller)
             log.note(0, INFO, f"start: {scenario.name} with {controller_ref} (dynamixel)")
             w.flush()
 

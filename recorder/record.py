@@ -63,10 +63,13 @@ class LogObserver:
         model: RobotModel,
         scenario: Scenario,
         truth: Callable[[], Any] | None = None,
+        controller: Controller | None = None,
     ) -> None:
         self.writer = writer
         self.backend = backend
         self.scenario = scenario
+        #: The controller whose gait events (``drain_events``) go to /events.
+        self.controller = controller
         self.truth = truth
         self._joints = JointStateEncoder()
         self._state = StateEncoder()
@@ -82,10 +85,19 @@ class LogObserver:
         w = self.writer
         r = event.reading
         t = r.t_ns
+        state = event.state
         phase = self.scenario.phase(event.tick)
+        if state is not None and state.phase is not None:  # a gait reports its phase
+            phase = state.phase
+        elif state is None and self._phase >= 0:
+            phase = self._phase  # a held tick stays in the phase it is in
         if phase != self._phase:
             self._phase = phase
             self.note(t, INFO, f"phase {self.scenario.phases[phase]} at tick {event.tick}")
+        drain = getattr(self.controller, "drain_events", None)
+        if drain is not None:
+            for text in drain():
+                self.note(t, WARN if "fault" in text else INFO, text)
         w.write("/joint_states", t, self._joints.encode(t, r.q, r.dq, r.effort))
         w.write("/joint_commands", t, self._joints.encode(t, self.backend.last_sent, None, None))
         w.write("/joint_commands/requested", t, self._joints.encode(t, event.q_cmd, None, None))
@@ -111,7 +123,7 @@ def run_metadata(
 ) -> dict[str, dict[str, str]]:
     """The metadata records of a run (schema, run, controller)."""
     p = controller.params
-    return {
+    out: dict[str, dict[str, str]] = {
         "schema": {"version": schema.SCHEMA_VERSION, "name": "asterisk-logs"},
         "run": {
             "backend": backend,
@@ -124,6 +136,7 @@ def run_metadata(
             "d_move_m": json.dumps(list(scenario.d_move)),
             "lift_start": str(scenario.lift_start),
             "lift_end": str(scenario.lift_end),
+            "rungs": str(scenario.rungs),
         },
         "controller": {
             "ref": ref,
@@ -132,6 +145,15 @@ def run_metadata(
             "params": json.dumps(p.describe()),
         },
     }
+    gait = getattr(controller, "gait", None)
+    if gait is not None:  # the climbing gait: its parameters, roles; no d_move schedule
+        out["gait"] = {
+            "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
+            "params": json.dumps(gait.describe()),
+            "roles": json.dumps(list(getattr(controller, "roles", ()))),
+        }
+        out["run"]["d_move_m"] = "[]"
+    return out
 
 
 def geometry_metadata(model: RobotModel) -> dict[str, str]:
@@ -201,10 +223,10 @@ def record_sim(
     """Run ``scenario`` in simulation and write its log to ``out``."""
     from sim.backend import SimBackend  # noqa: PLC0415 (MuJoCo only when simulating)
     from sim.experiment import SETTLE_S, FallDetector, settle_hanging  # noqa: PLC0415
-    from sim.mjcf import Scene  # noqa: PLC0415
+    from sim.mjcf import scene_for  # noqa: PLC0415
     from sim.servo import ServoModel  # noqa: PLC0415
 
-    scene = Scene(model, ServoModel(model.stall_torque_nm, realistic=realistic))
+    scene = scene_for(model, ServoModel(model.stall_torque_nm, realistic=realistic), scenario.rungs)
     backend = SimBackend(scene)
     fall = FallDetector(backend, settle_hanging(backend, SETTLE_S))
     with LogWriter(out, topics=schema.SIM_TOPICS, flush_interval_s=flush_interval_s) as writer:
@@ -217,7 +239,9 @@ def record_sim(
             "geometry.toml", "application/toml", geometry_file_bytes(geometry_path), 0
         )
         writer.add_attachment("model.mjcf.xml", "application/xml", backend.mjcf.encode(), 0)
-        log = LogObserver(writer, backend, model, scenario, truth=lambda: fall.last_truth)
+        log = LogObserver(
+            writer, backend, model, scenario, truth=lambda: fall.last_truth, controller=controller
+        )
         log.note(0, INFO, f"start: {scenario.name} with {controller_ref} (sim)")
         writer.flush()
 

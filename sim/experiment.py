@@ -16,12 +16,12 @@ import numpy as np
 
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.errors import AsteriskError
-from asterisk_logs.geometry import N_LEGS, RobotModel
+from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
 from asterisk_logs.scenarios import Scenario
 from sim.backend import SimBackend, Truth
-from sim.mjcf import Scene
+from sim.mjcf import Scene, scene_for
 from sim.servo import ServoModel
 
 __all__ = [
@@ -108,7 +108,7 @@ def simulate(
     The robot first hangs for ``settle_s`` with the servos holding the start posture (the
     controller off), as a real experiment starts from a robot already hanging still.
     """
-    scene = Scene(model, ServoModel(model.stall_torque_nm, realistic=realistic))
+    scene = scene_for(model, ServoModel(model.stall_torque_nm, realistic=realistic), scenario.rungs)
     backend = SimBackend(scene)
     z0 = settle_hanging(backend, settle_s)
     fall = FallDetector(backend, z0)
@@ -202,7 +202,7 @@ def summarise(  # noqa: PLR0917 (one record of a run)
         "ticks": outcome.ticks,
         "sim_time_s": sim_s,
         "rise_m": float(truths[-1].body_pos[2] - z0),
-        "commanded_rise_m": -math.fsum(scenario.d_move[: outcome.ticks]),
+        "commanded_rise_m": -math.fsum(st.d_move for st in states),
         "peak_E_mm": (E.max(axis=0) * 1e3).round(2).tolist(),
         "peak_ez_mm": (np.abs(e_z).max(axis=0) * 1e3).round(2).tolist(),
         "E_end_of_still_mm": (E[still_end] * 1e3).round(2).tolist() if still_end >= 0 else None,
@@ -213,8 +213,42 @@ def summarise(  # noqa: PLR0917 (one record of a run)
         "hooks_end": truths[-1].hook_rung.tolist(),
         "unreachable_ticks": np.sum([~s.reachable for s in states], axis=0).tolist(),
         "force_proxy": proxy,
+        "saturated_servo_max_fraction": round(
+            float(np.mean(np.abs(effort) >= 0.98 * stall, axis=0).max()), 4
+        ),
         "wall_s": round(outcome.wall_s, 3),
         "rtf": round(sim_s / outcome.wall_s, 1) if outcome.wall_s > 0 else None,
+    } | _climb_summary(scene, controller, states, truths)
+
+
+#: The gait's phase index of the lift (asterisk_logs.gait.climb.PHASES).
+_LIFT_PHASE = 4
+
+
+def _climb_summary(
+    scene: Scene, controller: Controller, states: list[Any], truths: list[Truth]
+) -> dict[str, Any]:
+    """For the climbing gait: rungs climbed, and every hook on its rung at each lift's start
+    (simulator truth: the rung each hook touches) after the legs were moved."""
+    climbed = getattr(controller, "rungs_climbed", None)
+    if climbed is None:
+        return {}
+    upper = [leg in UPPER_LEGS for leg in range(N_LEGS)]
+    checks = []
+    lifts = 1  # the first lift starts from the start posture, the others after the moves
+    for t in range(1, min(len(states), len(truths))):
+        before, now = states[t - 1].phase, states[t].phase
+        if now == _LIFT_PHASE and before != _LIFT_PHASE:
+            expected = [scene.lower_rung + lifts + (1 if u else 0) for u in upper]
+            lifts += 1
+            found = truths[t].hook_rung.tolist()
+            checks.append({"tick": t, "expected": expected, "touching": found})
+    right = all(c["expected"] == c["touching"] for c in checks)
+    return {
+        "rungs_climbed": int(climbed),
+        "hooks_seated_right": right if checks else None,
+        "hook_checks": checks,
+        "gait_stop": getattr(controller, "stop_reason", None),
     }
 
 

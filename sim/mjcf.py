@@ -27,14 +27,15 @@ from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
 from sim.servo import ServoModel
 
-__all__ = ["HookShape", "Scene", "hook_closed_sides", "to_mjcf"]
+__all__ = ["HookShape", "Scene", "hook_closed_sides", "scene_for", "to_mjcf"]
 
 
 @dataclass(frozen=True)
 class HookShape:
     """The U-hook's capsules (estimates: the paper shows the hook only in photos).
 
-    ``rod_radius_m`` 3 mm; ``gap_m`` clearance between the rung and each capsule, 0.5 mm;
+    ``rod_radius_m`` 3 mm; ``gap_m`` clearance between the rung and each capsule, 2.5 mm (the
+    play a hook placed from proprioception needs: the climbing gait meets the rung to a few mm);
     ``half_width_m`` half the hook's width along the rung, 12 mm. ``depth``: how far the prongs
     reach past the rung centre towards the open side, in units of the base's distance (1: the
     rung must travel two rod distances to leave; a shallower U lets a rotating hook lose its rung).
@@ -63,9 +64,6 @@ class Scene:
     substeps: int = 8
     hook: HookShape = field(default_factory=HookShape)
     friction: float = 0.5
-    #: Start at the end of a lift (gait phase 1: the upper legs on the rung at the body centre)
-    #: instead of before it (phase 5, paper IV-D).
-    start_at_lift_end: bool = False
 
     def __post_init__(self) -> None:
         if not 2 <= self.n_rungs <= 50:
@@ -98,14 +96,18 @@ class Scene:
         """World z of every rung: the lower legs' rung at the start is at body height h."""
         spacing = self.model.ladder.rung_spacing_m
         z_lower = self.base_height_m + self.model.upper_rung_end_height_m
-        if self.start_at_lift_end:
-            z_lower -= spacing
         return [z_lower + (k - self.lower_rung) * spacing for k in range(self.n_rungs)]
 
     def start_posture(self) -> FloatArray:
-        """Joint angles (6, 3) at the start (or end) of the lift: hooks at the rung centres."""
-        q: FloatArray = lift_postures(self.model, 2).q[1 if self.start_at_lift_end else 0]
+        """Joint angles (6, 3) at the start of the lift: hooks at the rung centres."""
+        q: FloatArray = lift_postures(self.model, 2).q[0]
         return q
+
+
+def scene_for(model: RobotModel, servo: ServoModel, rungs: int = 1) -> Scene:
+    """The scene for an experiment that climbs ``rungs`` rungs: one rung below the start, the
+    two it starts on, one more per rung climbed and one above the top (at least 4 rungs)."""
+    return Scene(model, servo, n_rungs=4 if rungs <= 1 else 4 + rungs)
 
 
 def hook_closed_sides(model: RobotModel, q: FloatArray) -> FloatArray:
@@ -141,7 +143,7 @@ def to_mjcf(scene: Scene) -> str:
     rung_r = m.ladder.rung_diameter_m / 2.0
     d = m.ladder.body_distance_m
     reach = hook.rod_radius_m + rung_r + hook.gap_m
-    sides = hook_closed_sides(m, lift_postures(m, 2).q[0])
+    sides = hook_closed_sides(m, scene.start_posture())
     width = 0.35
     lines = [
         '<mujoco model="asterisk_ladder">',

@@ -93,3 +93,45 @@ def _clean(value: Any) -> Any:
 def print_json(obj: Any) -> None:
     """Print ``obj`` as JSON (NaN becomes null)."""
     print(json.dumps(_clean(obj), indent=2))
+
+
+def add_experiment_options(parser: argparse.ArgumentParser) -> None:
+    """``--rungs`` and ``--l``: the climb's length and the ladder's rung spacing."""
+    parser.add_argument(
+        "--rungs", type=int, default=3, metavar="N", help="climb: rungs to climb (default 3)"
+    )
+    parser.add_argument("--l", type=float, metavar="MM", help="rung spacing [mm] (default 300)")
+
+
+def experiment_from_args(
+    args: argparse.Namespace, model: RobotModel
+) -> tuple[RobotModel, Any, Any, str]:
+    """(model, scenario, controller, reference) from the CLI arguments.
+
+    ``--set`` names a parameter of the controller or, in a climb, of the gait (GaitParams).
+    """
+    from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
+    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
+    from asterisk_logs.gait.climb import GaitParams  # noqa: PLC0415
+    from asterisk_logs.scenarios import prepare  # noqa: PLC0415
+
+    if getattr(args, "l", None) is not None:
+        if not 100.0 <= args.l <= 600.0:
+            raise ParameterError(f"--l {args.l} mm", "give a rung spacing of 100..600 mm")
+        model = model.with_ladder(rung_spacing_m=args.l / 1000.0)
+    if getattr(args, "duration", None) is not None and not args.duration > 0:
+        raise ParameterError(f"--duration {args.duration}", "give a positive number of seconds")
+    overrides = parse_overrides(args.set)
+    gait_names = {d["name"] for d in GaitParams().describe()}
+    gait = {k: v for k, v in overrides.items() if k in gait_names and args.scenario == "climb"}
+    rest = {k: v for k, v in overrides.items() if k not in gait}
+    controller = make_controller(args.controller, model, rest)
+    scenario, runner = prepare(
+        args.scenario,
+        controller,
+        model.ladder.rung_spacing_m,
+        duration_s=args.duration,
+        rungs=getattr(args, "rungs", 3),
+        gait_overrides=gait,
+    )
+    return model, scenario, runner, args.controller

@@ -8,16 +8,17 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from asterisk_logs.cli.common import (
+    add_experiment_options,
     add_geometry_option,
     add_set_option,
+    experiment_from_args,
     model_from_args,
     print_json,
     verb_parser,
 )
-from asterisk_logs.controllers import make_controller, parse_overrides
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.loop import TickEvent
-from asterisk_logs.scenarios import SCENARIOS, make_scenario
+from asterisk_logs.scenarios import SCENARIOS
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -36,7 +37,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         sub,
         "record",
         "run a scenario and record every channel to an MCAP log",
-        "asterisk record --scenario paper-lift --controller proposed --out run.mcap",
+        "asterisk record --scenario paper-lift --controller proposed --out run.mcap\n"
+        "  asterisk record --scenario climb --rungs 3 --out climb.mcap",
     )
     p.add_argument(
         "--backend", choices=("sim", "dynamixel"), default="sim", help="robot (default: sim)"
@@ -50,6 +52,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--controller", default="proposed", help="proposed, previous or module:Class")
     add_set_option(p)
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    add_experiment_options(p)
     p.add_argument("--realistic", action="store_true", help="realistic servo model (sim)")
     p.add_argument(
         "--flush-interval",
@@ -75,13 +78,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not args.force:
         raise ParameterError(f"{out} exists", "choose another --out or add --force")
-    if args.duration is not None and not args.duration > 0:
-        raise ParameterError(f"--duration {args.duration}", "give a positive number of seconds")
-    model = model_from_args(args)
-    controller = make_controller(args.controller, model, parse_overrides(args.set))
-    scenario = make_scenario(
-        args.scenario, controller, model.ladder.rung_spacing_m, duration_s=args.duration
-    )
+    model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
     progress = None
     if not args.no_progress and sys.stderr.isatty():
         from tqdm import tqdm  # noqa: PLC0415

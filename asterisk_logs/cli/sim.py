@@ -6,16 +6,16 @@ import argparse
 from typing import Any
 
 from asterisk_logs.cli.common import (
+    add_experiment_options,
     add_geometry_option,
     add_set_option,
+    experiment_from_args,
     model_from_args,
     print_json,
     table,
     verb_parser,
 )
-from asterisk_logs.controllers import make_controller, parse_overrides
-from asterisk_logs.errors import ParameterError
-from asterisk_logs.scenarios import SCENARIOS, make_scenario
+from asterisk_logs.scenarios import SCENARIOS
 
 __all__ = ["register"]
 
@@ -25,8 +25,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = verb_parser(
         sub,
         "sim",
-        "simulate a scenario (hold, paper-lift) with a controller and summarise it",
-        "asterisk sim paper-lift --controller proposed --set K1z=0.2 --json",
+        "simulate a scenario (hold, paper-lift, climb) with a controller and summarise it",
+        "asterisk sim paper-lift --controller proposed --set K1z=0.2 --json\n"
+        "  asterisk sim climb --rungs 3 --controller previous --json",
     )
     p.add_argument("scenario", choices=SCENARIOS, help="what the robot does")
     p.add_argument(
@@ -36,9 +37,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     add_set_option(p)
     p.add_argument(
-        "--duration", type=float, metavar="S", help="length [s] (hold: 5; paper-lift: all of it)"
+        "--duration",
+        type=float,
+        metavar="S",
+        help="length [s] (hold: 5; paper-lift, climb: all of it)",
     )
-    p.add_argument("--l", type=float, metavar="MM", help="rung spacing [mm] (default 300)")
+    add_experiment_options(p)
     p.add_argument(
         "--realistic",
         action="store_true",
@@ -53,17 +57,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``asterisk sim``."""
     from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only for this verb)
 
-    model = model_from_args(args)
-    if args.l is not None:
-        if not 100.0 <= args.l <= 600.0:
-            raise ParameterError(f"--l {args.l} mm", "give a rung spacing of 100..600 mm")
-        model = model.with_ladder(rung_spacing_m=args.l / 1000.0)
-    controller = make_controller(args.controller, model, parse_overrides(args.set))
-    if args.duration is not None and not args.duration > 0:
-        raise ParameterError(f"--duration {args.duration}", "give a positive number of seconds")
-    scenario = make_scenario(
-        args.scenario, controller, model.ladder.rung_spacing_m, duration_s=args.duration
-    )
+    model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
     result = simulate(model, controller, scenario, realistic=args.realistic)
     summary = result.summary
     if args.json:
@@ -91,4 +85,11 @@ def _text(s: dict[str, Any]) -> str:
         f"{s['saturated_fraction'] * 100:.1f} % of ticks; "
         f"{s['sim_time_s']:.1f} s simulated in {s['wall_s']:.2f} s ({s['rtf']}x real time)"
     )
+    if "rungs_climbed" in s:
+        right = {True: "every hook on its rung", False: "a hook off its rung", None: "no"}
+        tail += (
+            f"\nclimbed {s['rungs_climbed']} rung(s) (gait: {s['gait_stop'] or 'stopped'}); "
+            f"{right[s['hooks_seated_right']]} at each lift's start (simulator truth); "
+            f"most saturated servo {s['saturated_servo_max_fraction'] * 100:.1f} % of ticks"
+        )
     return f"{head}\n{legs}\n{tail}"

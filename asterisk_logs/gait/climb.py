@@ -2,8 +2,10 @@
 
 :class:`ClimbGait` wraps a force-distribution controller (proposed, previous, or a user's
 subclass) and offers the same Controller interface, so the loop, the recorder and replay drive
-it unchanged. Per cycle, from the posture at the end of a lift (the upper legs 5, 0, 1 on the
-rung at the body centre, the lower legs 2, 3, 4 one spacing below):
+it unchanged. It starts hooked as before a lift (the posture of paper IV-D) with phase 5, then
+repeats the cycle until ``rungs`` lifts are done. Per cycle, from the posture at the end of a
+lift (the upper legs 5, 0, 1 on the rung at the body centre, the lower legs 2, 3, 4 one spacing
+below):
 
 1. ``hold``: every leg holds its command (the servos' compliance carries the robot);
 2. ``left``: legs 1 then 2 move to the next rungs (1 to the rung above, 2 to the rung at the
@@ -174,6 +176,8 @@ class ClimbGait:
     """The climbing gait around a force-distribution controller (module docstring)."""
 
     params_type: ClassVar[type[GaitParams]] = GaitParams
+    #: Names of the per-leg role codes in the state record.
+    roles: ClassVar[tuple[str, ...]] = ROLES
 
     def __init__(self, inner: FootSpaceController, gait: GaitParams | None = None) -> None:
         self.inner = inner
@@ -222,8 +226,8 @@ class ClimbGait:
         return self._climbed
 
     def reset_memory(self) -> None:
-        """Forget everything: phase 1 of the first cycle, no commands yet."""
-        self._phase = _HOLD
+        """Forget everything: the first lift (phase 5) comes first, no commands yet."""
+        self._phase = _LIFT
         self._phase_tick = -1
         self._lift_tick = 0
         self._tick = 0
@@ -257,7 +261,7 @@ class ClimbGait:
         self.events = []
 
     def reset(self, q_measured: FloatArray) -> None:
-        """Start phase 1 holding the measured posture."""
+        """Start from the measured posture, hooked as before a lift (paper-lift's start)."""
         self.reset_memory()
         q = np.asarray(q_measured, dtype=np.float64).ravel().tolist()
         self._q_cmd = list(q)

@@ -83,6 +83,8 @@ def _state_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
         out[f"p_ave_z/{group}"] = p_ave[:, 2 * g + 1]
     for name in ("f_x1", "f_x2", "e_zsum", "d_move", "z_ref"):
         out[name] = arr[name]
+    if "role" in (arr.dtype.names or ()):  # schema 1.1
+        out |= _per_leg("role", arr["role"])
     return out
 
 

@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 #: Log format version, major.minor: a reader refuses a file of another major version.
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "1.1"
 #: Joint names in leg-major order, as in /joint_states.
 JOINT_NAMES = tuple(f"leg{i}/j{k + 1}" for i in range(N_LEGS) for k in range(N_JOINTS))
 #: Link frames of each leg, parent first (the parent of coxa is ``body``).
@@ -90,6 +90,7 @@ float64 f_x2       # horizontal force of the lower rung [N]
 float64 e_zsum     # vertical load signal [m]
 float64 d_move     # body motion of this sample [m]
 float64 z_ref      # reference of the body motion [m]
+uint8[6] role      # climbing gait: each leg's role, index into the run metadata's "roles"
 """
 
 _CONTACT_DEF = """
@@ -193,6 +194,7 @@ def _controller_state_layout() -> FixedLayout:
             size *= s
         fields.append(Field(names.get(name, name), "d", size))
     fields += [Field(n, "d") for n in ("f_x1", "f_x2", "e_zsum", "d_move", "z_ref")]
+    fields.append(Field("role", "B", 6))  # schema 1.1
     layout = FixedLayout(fields)
     # The per-leg arrays are the ControllerState buffer, in order: one bytes copy encodes them.
     first, last = layout.offset("p"), layout.offset("reachable")
