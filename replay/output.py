@@ -35,6 +35,8 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
     state_ch = scan.by_topic()["/controller/state"]
     raw = np.frombuffer(scan.payload_bytes(state_ch), dtype=schema.CONTROLLER_STATE.dtype)
     phases, held = raw["phase"], raw["held"]
+    if result.phase is not None:  # a gait: its own phases and roles of the replay
+        phases = result.phase
     state_enc = StateEncoder()
     joint_enc = JointStateEncoder()
     replaced: dict[str, list[tuple[int, bytes]]] = {t: [] for t in _REPLACED}
@@ -47,6 +49,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
             e_zsum=float(result.e_zsum[t]),
             d_move=float(inputs.d_move[t]),
             z_ref=float(result.z_ref[t]),
+            role=None if result.role is None else tuple(int(r) for r in result.role[t]),
         )
         q_cmd = state.q_cmd
         sent = k.clamp(q_cmd)

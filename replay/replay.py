@@ -119,9 +119,36 @@ def build_controller(
     ref = reference or inputs.controller_ref
     probe = make_controller(ref, inputs.model)
     known = {d["name"] for d in probe.params.describe()}
+    gait_meta = inputs.log.metadata.get("gait")
+    gait_over: dict[str, str] = {}
+    if gait_meta is not None:  # a climb: the gait's overrides are the user's gait names
+        from asterisk_logs.gait.climb import GaitParams  # noqa: PLC0415
+
+        names = {d["name"] for d in GaitParams().describe()}
+        gait_over = {k: v for k, v in overrides.items() if k in names}
+        overrides = {k: v for k, v in overrides.items() if k not in names}
     base: dict[str, float | str] = {k: v for k, v in inputs.params.items() if k in known}
     base.update(overrides)
-    return make_controller(ref, inputs.model, base)
+    ctl = make_controller(ref, inputs.model, base)
+    if gait_meta is None:
+        return ctl
+    return climb_gait(ctl, gait_meta, gait_over)
+
+
+def climb_gait(controller: Controller, gait_meta: dict[str, str], overrides: dict[str, str]) -> Any:
+    """The climbing gait of a log (its metadata record ``gait``) around ``controller``."""
+    from asterisk_logs.controllers.footspace import FootSpaceController  # noqa: PLC0415
+    from asterisk_logs.gait.climb import ClimbGait, GaitParams  # noqa: PLC0415
+
+    if not isinstance(controller, FootSpaceController):
+        raise ReplayError(
+            f"controller {controller.name!r} cannot run the climbing gait of this log",
+            "give a controller derived from FootSpaceController",
+        )
+    logged = {d["name"]: str(d["value"]) for d in json.loads(gait_meta.get("params", "[]"))}
+    known = {d["name"] for d in GaitParams().describe()}
+    params = GaitParams().with_overrides({k: v for k, v in logged.items() if k in known})
+    return ClimbGait(controller, params.with_overrides(overrides))
 
 
 @dataclass(frozen=True)
@@ -135,6 +162,9 @@ class ReplayResult:
     z_ref: FloatArray
     report: dict[str, Any]
     inputs: ReplayInputs | None = None
+    #: A gait's phase index and per-leg roles of each replayed tick (None: a plain controller).
+    phase: np.ndarray | None = None
+    role: np.ndarray | None = None
 
     def frame(self) -> pd.DataFrame:
         """The replayed /controller/state as a DataFrame, with the loader's columns and index."""
@@ -175,7 +205,10 @@ def state_frame(
     return frame
 
 
-def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray, FloatArray]:
+_Replayed = tuple[FloatArray, FloatArray, FloatArray, np.ndarray | None, np.ndarray | None]
+
+
+def _free(inputs: ReplayInputs, ctl: Controller) -> _Replayed:
     n = len(inputs.q)
     ctl.reset(inputs.q[0])
     advance = getattr(ctl, "advance", None)
@@ -183,10 +216,23 @@ def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray
         values = np.empty((n, STATE_SIZE))
         e_zsum = np.empty(n)
         z_ref = np.empty(n)
+        gait = getattr(ctl, "gait", None) is not None
+        phase = np.zeros(n, dtype=np.uint8) if gait else None
+        role = np.zeros((n, 6), dtype=np.uint8) if gait else None
         for t in range(n):
             ctl.step(inputs.q[t], float(inputs.d_move[t]))
-            values[t], e_zsum[t], z_ref[t] = ctl.state.values, ctl.state.e_zsum, ctl.state.z_ref
-        return values, e_zsum, z_ref
+            st = ctl.state
+            values[t], e_zsum[t], z_ref[t] = st.values, st.e_zsum, st.z_ref
+            if phase is not None and role is not None and st.phase is not None and st.role:
+                phase[t] = st.phase
+                role[t] = st.role
+            if getattr(ctl, "stop_reason", None) is not None and t + 1 < n:
+                raise ReplayError(
+                    f"the gait ended at tick {t} ({ctl.stop_reason}), the log goes on to {n - 1}",
+                    "the changed controller climbs differently on these measurements: compare "
+                    "it closed loop with --mode resim",
+                )
+        return values, e_zsum, z_ref, phase, role
     # The step's own float path, the angles flattened once, the results gathered in one buffer.
     flat = array.array("d")
     sums: list[float] = []
@@ -209,10 +255,18 @@ def _free(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray
         np.frombuffer(flat, dtype=np.float64).reshape(n, STATE_SIZE),
         np.array(sums),
         np.array(refs),
+        None,
+        None,
     )
 
 
-def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _forced(inputs: ReplayInputs, ctl: Controller) -> _Replayed:
+    if getattr(ctl, "gait", None) is not None:
+        raise ReplayError(
+            f"{inputs.log.path} is a climb: forced replay restores a controller from each "
+            "logged record, and the gait's memory (swing paths, tries) is not in it",
+            "replay climbs with --mode free or --mode resim",
+        )
     forced = getattr(ctl, "forced", None)
     n = len(inputs.q)
     # Tick 0: from reset, as the recording did.
@@ -220,7 +274,13 @@ def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArr
     ctl.step(inputs.q[0], float(inputs.d_move[0]))
     first = ctl.state
     if n == 1:
-        return first.values[None].copy(), np.array([first.e_zsum]), np.array([first.z_ref])
+        return (
+            first.values[None].copy(),
+            np.array([first.e_zsum]),
+            np.array([first.z_ref]),
+            None,
+            None,
+        )
     p_d = inputs.values[:-1, 18:36].reshape(-1, 6, 3)
     if forced is not None:
         # The measured feet and supporting directions of each tick are in its logged state.
@@ -235,7 +295,7 @@ def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArr
             block = slice(i, i + FORCED_BLOCK)
             forced(*(a[block] for a in args), out=full[1 + i : 1 + i + FORCED_BLOCK])
         values, e_zsum, z_ref = full[:, :STATE_SIZE], full[:, STATE_SIZE], full[:, STATE_SIZE + 1]
-        return values, e_zsum, z_ref
+        return values, e_zsum, z_ref, None, None
     # A controller without a vectorised path: restore and step each tick.
     values = np.empty((n, STATE_SIZE))
     e_zsum = np.empty(n)
@@ -245,7 +305,7 @@ def _forced(inputs: ReplayInputs, ctl: Controller) -> tuple[FloatArray, FloatArr
         ctl.restore(_state(inputs, t - 1))
         ctl.step(inputs.q[t], float(inputs.d_move[t]))
         values[t], e_zsum[t], z_ref[t] = ctl.state.values, ctl.state.e_zsum, ctl.state.z_ref
-    return values, e_zsum, z_ref
+    return values, e_zsum, z_ref, None, None
 
 
 def _state(inputs: ReplayInputs, t: int) -> ControllerState:
@@ -335,7 +395,7 @@ def replay(
         raise ReplayError(f"mode {mode!r}", "choose free or forced (resim: see resimulate)")
     inputs = load_inputs(path)
     ctl = build_controller(inputs, reference, overrides or {})
-    values, e_zsum, z_ref = (_free if mode == "free" else _forced)(inputs, ctl)
+    values, e_zsum, z_ref, phase, role = (_free if mode == "free" else _forced)(inputs, ctl)
     report = compare(inputs, values, e_zsum, z_ref, tolerance)
     report |= {
         "mode": mode,
@@ -345,7 +405,14 @@ def replay(
         "params": {d["name"]: d["value"] for d in ctl.params.describe()},
         "overrides": dict(overrides or {}),
     }
-    return ReplayResult(mode, ctl, values, e_zsum, z_ref, report, inputs)
+    if phase is not None and role is not None:  # the gait's decisions belong to the comparison
+        logged = _raw(inputs.log, "/controller/state", schema.CONTROLLER_STATE.dtype)
+        same = bool(
+            np.array_equal(phase, logged["phase"]) and np.array_equal(role, logged["role"])
+        )
+        report["phases_and_roles_identical"] = same
+        report["identical"] = bool(report["identical"] and same)
+    return ReplayResult(mode, ctl, values, e_zsum, z_ref, report, inputs, phase, role)
 
 
 def sha256(path: str | Path) -> str:

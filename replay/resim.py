@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from asterisk_logs.controllers.base import Controller
-from asterisk_logs.scenarios import Scenario
+from asterisk_logs.scenarios import Scenario, climb
 from recorder.record import RecordResult, record_sim
 from replay.replay import ReplayError, ReplayInputs
 
@@ -22,6 +22,13 @@ def resimulate(
         raise ReplayError(
             f"{inputs.log.path} was not recorded in simulation (backend {run.get('backend')!r})",
             "use --mode free or forced for hardware logs",
+        )
+    if run.get("scenario") == "climb":  # the gait around the new controller, climbing again
+        gait = getattr(controller, "gait", None)
+        rungs = int(gait.rungs) if gait is not None else int(run.get("rungs", "3"))
+        realistic = inputs.log.metadata.get("sim", {}).get("servo") == "realistic"
+        return record_sim(
+            inputs.model, controller, reference, climb(rungs), out, realistic=realistic
         )
     schedule = tuple(float(v) for v in json.loads(run["d_move_m"]))
     scenario = Scenario(

@@ -21,6 +21,7 @@ import rerun.blueprint as rrb
 
 from asterisk_logs.geometry import RobotModel, model_from_text
 from asterisk_logs.kinematics import FloatArray, kinematics
+from replay.gait_views import send_gait
 from asterisk_logs.log.load import Log
 
 __all__ = ["LEG_COLORS", "blueprint", "build_recording", "run_names"]
@@ -249,6 +250,9 @@ def _send_run(
     )
     if "/sim/contact_forces" in log.topics:
         _send_forces(rec, run, log, state, idx, model, start, end)
+    send_gait(
+        rec, run, log, state, idx, lambda pts: _world(spose, srot, pts), np.asarray(LEG_COLORS)
+    )
     if "/events" in log.topics:
         ev = _frame(log, "/events", start, end)
         if len(ev):
@@ -352,6 +356,7 @@ def blueprint(runs: Sequence[str]) -> rrb.Blueprint:
                         origin="/joints", name="joints: measured vs commanded [rad]"
                     ),
                     rrb.TimeSeriesView(origin="/forces", name="hook force: true vs estimated [N]"),
+                    rrb.TimeSeriesView(origin="/gait", name="climb: gait phase and leg roles"),
                 ),
                 rrb.TextLogView(origin="/events", name="phases and events"),
             ),
