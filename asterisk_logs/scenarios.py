@@ -148,7 +148,7 @@ def climb(rungs: int, duration_s: float | None = None) -> Scenario:
     return Scenario("climb", (0.0,) * ticks, 0, ticks, phase_names=PHASES, rungs=rungs)
 
 
-def prepare(
+def prepare(  # noqa: PLR0917 (the CLI's arguments)
     name: str,
     controller: Controller,
     rung_spacing_m: float,

@@ -56,7 +56,7 @@ class LogObserver:
     ``truth`` gives the simulator's ground truth of the tick (None on hardware).
     """
 
-    def __init__(
+    def __init__(  # noqa: PLR0917 (what a log is made from)
         self,
         writer: LogWriter,
         backend: Backend,

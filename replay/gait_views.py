@@ -41,7 +41,9 @@ def send_gait(  # noqa: PLR0917 (one run's data)
     codes = phase.cat.codes.to_numpy() if hasattr(phase, "cat") else phase.to_numpy()
     rr.log(
         f"/gait/{run}/phase",
-        rr.SeriesLines(names=f"{run} phase: " + ", ".join(f"{i} {p}" for i, p in enumerate(phases))),
+        rr.SeriesLines(
+            names=f"{run} phase: " + ", ".join(f"{i} {p}" for i, p in enumerate(phases))
+        ),
         static=True,
         recording=rec,
     )
@@ -72,7 +74,9 @@ def send_gait(  # noqa: PLR0917 (one run's data)
     for i in range(6):
         moving = role[:, i] != _STANCE
         edges = np.flatnonzero(np.diff(np.concatenate(([0], moving.astype(np.int8), [0]))))
-        strips = [world[a:b, i].astype(np.float32) for a, b in zip(edges[::2], edges[1::2])]
+        strips = [
+            world[a:b, i].astype(np.float32) for a, b in zip(edges[::2], edges[1::2], strict=True)
+        ]
         strips = [s for s in strips if len(s) > 1]
         if strips:
             rr.log(

@@ -135,7 +135,9 @@ def build_controller(
     return climb_gait(ctl, gait_meta, gait_over)
 
 
-def climb_gait(controller: Controller, gait_meta: dict[str, str], overrides: dict[str, str]) -> Any:
+def climb_gait(
+    controller: Controller, gait_meta: dict[str, str], overrides: dict[str, str]
+) -> Controller:
     """The climbing gait of a log (its metadata record ``gait``) around ``controller``."""
     from asterisk_logs.controllers.footspace import FootSpaceController  # noqa: PLC0415
     from asterisk_logs.gait.climb import ClimbGait, GaitParams  # noqa: PLC0415
@@ -226,9 +228,10 @@ def _free(inputs: ReplayInputs, ctl: Controller) -> _Replayed:
             if phase is not None and role is not None and st.phase is not None and st.role:
                 phase[t] = st.phase
                 role[t] = st.role
-            if getattr(ctl, "stop_reason", None) is not None and t + 1 < n:
+            ended = getattr(ctl, "stop_reason", None)
+            if ended is not None and t + 1 < n:
                 raise ReplayError(
-                    f"the gait ended at tick {t} ({ctl.stop_reason}), the log goes on to {n - 1}",
+                    f"the gait ended at tick {t} ({ended}), the log goes on to {n - 1}",
                     "the changed controller climbs differently on these measurements: compare "
                     "it closed loop with --mode resim",
                 )
@@ -407,9 +410,7 @@ def replay(
     }
     if phase is not None and role is not None:  # the gait's decisions belong to the comparison
         logged = _raw(inputs.log, "/controller/state", schema.CONTROLLER_STATE.dtype)
-        same = bool(
-            np.array_equal(phase, logged["phase"]) and np.array_equal(role, logged["role"])
-        )
+        same = bool(np.array_equal(phase, logged["phase"]) and np.array_equal(role, logged["role"]))
         report["phases_and_roles_identical"] = same
         report["identical"] = bool(report["identical"] and same)
     return ReplayResult(mode, ctl, values, e_zsum, z_ref, report, inputs, phase, role)

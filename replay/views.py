@@ -21,8 +21,8 @@ import rerun.blueprint as rrb
 
 from asterisk_logs.geometry import RobotModel, model_from_text
 from asterisk_logs.kinematics import FloatArray, kinematics
-from replay.gait_views import send_gait
 from asterisk_logs.log.load import Log
+from replay.gait_views import send_gait
 
 __all__ = ["LEG_COLORS", "blueprint", "build_recording", "run_names"]
 

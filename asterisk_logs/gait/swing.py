@@ -77,8 +77,8 @@ def locate_ladder(
     only when the load presses the rung onto the U's base, one play out. The caller gives one
     entry per direction. The rungs are parallel and ``spacing`` apart, so the entries locate
     every rung at once (the body's offset, yaw, roll and pitch against the ladder); a prior
-    keeps the tilts near 0 (3 deg) where the entries leave them open. Entries that disagree with the rest by more than 3 mm
-    are down-weighted (Huber, three rounds).
+    keeps the tilts near 0 (3 deg) where the entries leave them open. Entries that disagree
+    with the rest by more than 3 mm are down-weighted (Huber, three rounds).
     """
     if not seated:
         raise ValueError("locating the ladder needs at least one seated hook")
@@ -131,9 +131,10 @@ def swing_waypoints(  # noqa: PLR0917 (one geometric problem)
     body frame leans when the body pitches); ``z_between`` a height between the two rungs
     where the path may cross the rung plane. A point beside its rung (in front, x < rung, or
     behind) stays on that side; a point above or below its rung first moves on away from it to
-    28 mm (the prongs reach 15 mm out of the hook's centre, the rung 6 mm), then passes on ``free_side`` (+1 behind, -1 in front; 0: the other
-    end's side, the front if both are free). Vertical moves pass the rungs ``side_clearance``
-    clear. Returns [exit_point, ..., approach].
+    28 mm (the prongs reach 15 mm out of the hook's centre, the rung 6 mm), then passes on
+    ``free_side`` (+1 behind, -1 in front; 0: the other end's side, the front if both are
+    free). Vertical moves pass the rungs ``side_clearance`` clear. Returns [exit_point, ...,
+    approach].
     """
     ex, ap = exit_point, approach
     (x_old, z_old), (x_new, _) = rungs

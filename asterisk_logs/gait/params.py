@@ -1,0 +1,149 @@
+"""Parameters, phases and roles of the climbing gait (:mod:`asterisk_logs.gait.climb`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from asterisk_logs.controllers.base import ControllerParams, param
+from asterisk_logs.errors import ParameterError
+
+__all__ = [
+    "LIFT_STEP_M",
+    "PAIRS",
+    "PHASES",
+    "PREVIOUS_SPEED_M_S",
+    "ROLES",
+    "GaitParams",
+    "lift_schedule",
+    "max_tries",
+]
+
+#: Phase names (the log's /controller/state ``phase`` indexes them).
+PHASES = ("hold", "left", "mid", "right", "lift", "done")
+#: Per-leg roles (the log's ``role`` codes index them).
+ROLES = ("stance", "unload", "unhook", "swing", "approach")
+#: The legs of phases 2-4, upper leg first.
+PAIRS = ((1, 2), (0, 3), (5, 4))
+_HOLD, _LIFT, _DONE = 0, 4, 5
+_STANCE, _UNLOAD, _UNHOOK, _SWING, _APPROACH = range(5)
+OURS = "ours (gait design, docs/gait.md)"
+#: Farthest the rung of a released hook is taken to lie from the hook's centre towards the
+#: U's mouth [m] (about half the prongs' length past the rung axis).
+_CHANNEL_M = 0.008
+#: Largest body motion per sample while the lift settles onto the transfer height [m].
+_TRIM_STEP_M = 0.0005
+#: Knee bend [rad] an unhooking leg keeps (or the bend it has, if less): 15 deg.
+_MIN_BEND_RAD = 0.26
+#: Samples over which a released foot rises by ``unload_rise``.
+_RISE_TICKS = 20
+#: Tries to unhook a leg: in line with the rung, then the U's play to either side.
+_UNHOOK_TRIES = 3
+#: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
+_PRESS_TICKS = 5
+#: Samples a leg waits, released or at its approach point, before its hook moves near a rung.
+_SETTLE_TICKS = 10
+#: Paper IV-D: d_move of the proposed method during the lift [m per sample].
+LIFT_STEP_M = -0.001
+#: Paper IV-E.2: the previous method's reference speed [m/s].
+PREVIOUS_SPEED_M_S = 0.067
+
+
+@dataclass(frozen=True)
+class GaitParams(ControllerParams):
+    """Parameters of the climbing gait (units and sources with each)."""
+
+    rungs: float = param(3, "1", "the user: body lifts (rungs climbed) before the gait ends")
+    swing_speed: float = param(0.15, "m/s", OURS + ": foot speed while swinging")
+    approach_speed: float = param(
+        0.04, "m/s", OURS + ": foot speed out of and onto the rung (the servo lags < 1 mm)"
+    )
+    clearance: float = param(
+        0.030,
+        "m",
+        OURS + ": exit and approach distance from the rung along s_d (the U is 29 mm deep)",
+    )
+    min_clearance: float = param(
+        0.021, "m", OURS + ": the rung clears the hook's prong tips (3 + 6.35 + 9.85 mm)"
+    )
+    side_clearance: float = param(
+        0.036,
+        "m",
+        OURS + ": hook centre to rung axis when passing a rung (the prongs reach 15 mm, the "
+        "rung 6 mm, 15 mm to spare for the rung estimate)",
+    )
+    hook_play: float = param(
+        0.0025,
+        "m",
+        "estimate: the U's play around the rung (sim.mjcf.HookShape.gap_m); measure it on the "
+        "robot's hooks",
+    )
+    release_error: float = param(0.002, "m", OURS + ": E below this = the leg carries no load")
+    seat_error: float = param(
+        0.003, "m", OURS + ": rise of the error against the approach = the hook met its rung"
+    )
+    caught_error: float = param(
+        0.008, "m", OURS + ": error while unhooking that means the hook is caught"
+    )
+    overshoot: float = param(0.015, "m", OURS + ": approach this far past the rung estimate")
+    seat_depth: float = param(
+        0.007,
+        "m",
+        OURS + ": contact farther out than this from the rung estimate is a prong's tip "
+        "striking the rung (the prongs reach 11 mm past the rung axis), not the U's base",
+    )
+    search_step: float = param(
+        0.0035,
+        "m",
+        OURS + ": lateral step between approach tries (the U's mouth is 2 hook_play = 5 mm)",
+    )
+    tries: float = param(15, "1", OURS + ": approach tries per leg before the gait stops (+-14 mm)")
+    unload_gain: float = param(0.2, "1", OURS + ": per sample, command -> measured foot")
+    unload_rise: float = param(
+        0.003, "m", OURS + ": the released foot rises this much relative to the body"
+    )
+    unload_ticks: float = param(
+        40, "samples", OURS + ": shortest unload; the holding legs square the body meanwhile"
+    )
+    hold_gain_x: float = param(
+        0.1, "1", "paper eq. (8) gain K1x (IV-D), on the holding legs in phases 1-4"
+    )
+    hold_gain_z: float = param(
+        0.05, "1", OURS + ": per sample, body height back to h on the holding legs, phases 1-4"
+    )
+    hold_error_limit: float = param(
+        0.020, "m", "paper r (IV-D): a holding leg stops pushing in x at this error"
+    )
+    hold_ticks: float = param(30, "samples", OURS + ": phase 1 length")
+    still_ticks: float = param(200, "samples", "paper IV-D: d_move = 0 for 200 samples first")
+    settle_ticks: float = param(
+        60,
+        "samples",
+        OURS + ": after the lift, the body settles onto the transfer height (<= 0.5 mm/sample)",
+    )
+    timeout_ticks: float = param(400, "samples", OURS + ": longest unload or approach")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.rungs < 1 or self.rungs != int(self.rungs):
+            raise ParameterError(f"rungs = {self.rungs}", "give a whole number of rungs >= 1")
+        if not 0 < self.min_clearance <= self.clearance:
+            raise ParameterError(
+                f"min_clearance {self.min_clearance} m, clearance {self.clearance} m",
+                "give 0 < min_clearance <= clearance",
+            )
+        for name in ("swing_speed", "approach_speed", "side_clearance", "seat_error"):
+            if getattr(self, name) <= 0:
+                raise ParameterError(f"{name} = {getattr(self, name)}", "give a positive value")
+
+
+def max_tries(g: GaitParams) -> int:
+    """Approach tries per leg."""
+    return max(1, int(g.tries))
+
+
+def lift_schedule(spacing_m: float, step_m: float, g: GaitParams) -> tuple[float, ...]:
+    """d_move of phase 5: still samples, the lift of one spacing at ``step_m``, settling."""
+    full = int(spacing_m // -step_m)
+    rest = spacing_m - full * -step_m
+    moves = [step_m] * full + ([-rest] if rest > 1e-12 else [])
+    return (0.0,) * int(g.still_ticks) + tuple(moves) + (0.0,) * int(g.settle_ticks)
