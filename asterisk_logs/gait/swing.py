@@ -59,9 +59,10 @@ _ENTRY_SD = 0.0025
 _TILT_SD = 0.05
 
 
-#: Residual [m] beyond which a hook's entry counts less (Huber weights): a hook that has slid
-#: in its U, or sits beside its rung, must not pull the estimate of the others.
-_HUBER_M = 0.003
+#: Residual [m] beyond which a hook's entry counts less (weight (3 mm / residual)^2, five
+#: rounds): a hook that has slid in its U, or sits beside its rung, must not pull the others.
+_ROBUST_M = 0.003
+_ROUNDS = 5
 
 
 def locate_ladder(
@@ -78,7 +79,8 @@ def locate_ladder(
     entry per direction. The rungs are parallel and ``spacing`` apart, so the entries locate
     every rung at once (the body's offset, yaw, roll and pitch against the ladder); a prior
     keeps the tilts near 0 (3 deg) where the entries leave them open. Entries that disagree
-    with the rest by more than 3 mm are down-weighted (Huber, three rounds).
+    with the rest by more than 3 mm are down-weighted (weight (3 mm / residual)^2, five
+    rounds).
     """
     if not seated:
         raise ValueError("locating the ladder needs at least one seated hook")
@@ -96,7 +98,7 @@ def locate_ladder(
     z_k = 1.0
     sol = np.zeros(5)
     w = w0.copy()
-    for _ in range(3):
+    for _ in range(_ROUNDS):
         # u·rung = ux (x0 + x_y y + x_k kl) + uz (z0 + z_y y + z_k kl)
         a = np.column_stack((ux, ux * y, ux * kl, uz, uz * y))
         b = proj - uz * z_k * kl
@@ -106,7 +108,7 @@ def locate_ladder(
         )[0]
         z_k = math.sqrt(max(1.0 - float(sol[2]) ** 2, 0.0))
         r = np.abs(a @ sol + uz * z_k * kl - proj)
-        w = w0 * np.minimum(1.0, _HUBER_M / np.maximum(r, 1e-12))
+        w = w0 * np.minimum(1.0, (_ROBUST_M / np.maximum(r, 1e-12)) ** 2)
     x0, x_y, x_k, z0, z_y = (float(v) for v in sol)
     return LadderEstimate(x0, x_y, x_k, z0, z_y, z_k, spacing)
 

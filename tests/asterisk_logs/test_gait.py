@@ -1,0 +1,145 @@
+"""The climbing gait's pieces without physics: ladder estimate, swing paths, workspace window,
+parameters, and the scenario wiring."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from asterisk_logs.analysis.lift import lift_postures
+from asterisk_logs.controllers import make_controller
+from asterisk_logs.errors import ParameterError
+from asterisk_logs.gait.climb import PHASES, ROLES, ClimbGait, GaitParams
+from asterisk_logs.gait.params import lift_schedule
+from asterisk_logs.gait.swing import LadderEstimate, locate_ladder, sample_path, swing_waypoints
+from asterisk_logs.gait.workspace import crossover_window
+from asterisk_logs.geometry import UPPER_LEGS, RobotModel
+from asterisk_logs.kinematics import Kinematics
+from asterisk_logs.scenarios import SCENARIOS, prepare
+
+TRUE = LadderEstimate(0.104, 0.04, 0.03, -0.002, -0.02, math.sqrt(1 - 0.03**2), 0.3)
+
+
+def _entries(ladder: LadderEstimate, play_error: float = 0.0) -> list[tuple[float, ...]]:
+    """Hooks on rungs 0 and -1 at y = +-51 mm and 0, pinning x and z of their rung."""
+    out = []
+    for rung, y in ((0, 0.051), (0, 0.0), (0, -0.051), (-1, 0.051), (-1, 0.0), (-1, -0.051)):
+        x, z = ladder.at(rung, y)
+        out.append((x, y, z + play_error, rung, 1.0, 0.0, 0.0, 1.0))  # pins x
+        out.append((x, y, z, rung, 0.0, 1.0, 0.0, 1.0))  # pins z
+    return out
+
+
+def test_ladder_from_exact_hooks_is_recovered_and_extrapolated() -> None:
+    est = locate_ladder(_entries(TRUE), 0.3)
+    for rung in (-1, 0, 1, 2):
+        for y in (-0.051, 0.0, 0.051):
+            # The prior (tilts near 0) costs under 1 mm where twelve entries speak.
+            assert est.at(rung, y) == pytest.approx(TRUE.at(rung, y), abs=1e-3)
+
+
+def test_one_hook_off_its_rung_does_not_move_the_estimate() -> None:
+    for k in range(0, 12, 2):  # each x entry in turn 20 mm off (a hook slid in its U)
+        entries = _entries(TRUE)
+        x, y, z, rung, ux, uz, off, w = entries[k]
+        entries[k] = (x + 0.020, y, z, rung, ux, uz, off, w)
+        est = locate_ladder(entries, 0.3)
+        assert est.at(1, 0.0)[0] == pytest.approx(TRUE.at(1, 0.0)[0], abs=0.0015)
+
+
+def test_one_hook_gives_a_square_ladder_through_it() -> None:
+    est = locate_ladder([(0.1, 0.05, 0.0, 0, 1.0, 0.0, 0.0, 1.0)], 0.3)
+    assert est.x_y == pytest.approx(0.0, abs=1e-3) and est.x_k == pytest.approx(0.0, abs=1e-3)
+    assert est.at(0, 0.05)[0] == pytest.approx(0.1, abs=1e-4)
+    with pytest.raises(ValueError, match="at least one"):
+        locate_ladder([], 0.3)
+
+
+def _min_distance(points: list[tuple[float, float]], rung: tuple[float, float]) -> float:
+    return min(math.dist(p, rung) for p in points)
+
+
+@pytest.mark.parametrize("leg", range(6))
+def test_swing_paths_pass_the_rungs_clear_and_stay_in_reach(
+    model: RobotModel, kin: Kinematics, leg: int
+) -> None:
+    """From the end of a lift to the start of the next, at the nominal posture."""
+    post = lift_postures(model, 2)
+    end, start = kin.forward(post.q[1]), kin.forward(post.q[0])
+    s_end, s_start = kin.supporting_direction(post.q[1]), kin.supporting_direction(post.q[0])
+    old = (end[leg, 0], end[leg, 2])
+    new = (start[leg, 0], start[leg, 2])
+    c = 0.021  # the gait's smallest clearance
+    ex = (old[0] + c * s_end[leg, 0], old[1] + c * s_end[leg, 1])
+    ap = (new[0] + c * s_start[leg, 0], new[1] + c * s_start[leg, 1])
+    pts = swing_waypoints(ex, ap, (old, new), 0.5 * (old[1] + new[1]), 0.036)
+    assert pts[0] == ex and pts[-1] == ap
+    path = sample_path(pts, 0.002)
+    # The hook's prongs reach 15 mm from its centre, the rung 6.35 mm: 21 mm keeps them apart.
+    assert _min_distance(path, old) >= c - 1e-9
+    assert _min_distance(path, new) >= c - 1e-9
+    targets = np.repeat(end[None], len(path), axis=0)
+    targets[:, leg, 0] = [p[0] for p in path]
+    targets[:, leg, 2] = [p[1] for p in path]
+    assert kin.inverse(targets).reachable[:, leg].all()
+
+
+def test_sample_path_spacing_and_ends() -> None:
+    pts = sample_path([(0.0, 0.0), (0.1, 0.0), (0.1, 0.05)], 0.01)
+    assert pts[0] == (0.0, 0.0) and pts[-1] == pytest.approx((0.1, 0.05))
+    steps = [math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False)]
+    assert max(steps) <= 0.01 + 1e-12
+    with pytest.raises(ValueError, match="positive"):
+        sample_path(pts, 0.0)
+
+
+def test_workspace_window_of_the_packaged_geometry(model: RobotModel) -> None:
+    lo, hi = crossover_window(model, 0.021)
+    assert lo < 0.0 < hi and hi - lo >= 0.004  # a few mm around the body centre (Fig. 3)
+    far = model.with_ladder(body_distance_m=0.2)  # the legs cannot cross at 200 mm
+    with pytest.raises(ParameterError, match="cannot both work"):
+        crossover_window(far, 0.021)
+
+
+def test_gait_parameters_are_validated_and_overridable() -> None:
+    with pytest.raises(ParameterError, match="whole number"):
+        GaitParams(rungs=0)
+    with pytest.raises(ParameterError, match="min_clearance"):
+        GaitParams(min_clearance=0.05)
+    assert GaitParams().with_overrides({"swing_speed": "0.1"}).swing_speed == 0.1
+    assert all(d["unit"] and d["source"] for d in GaitParams().describe())
+
+
+def test_lift_schedule_rises_one_spacing() -> None:
+    g = GaitParams()
+    sched = lift_schedule(0.3, -0.001, g)
+    assert -math.fsum(sched) == pytest.approx(0.3)
+    assert sched[: int(g.still_ticks)] == (0.0,) * int(g.still_ticks)
+
+
+def test_climb_scenario_wraps_the_controller(model: RobotModel) -> None:
+    assert "climb" in SCENARIOS
+    ctl = make_controller("previous", model)
+    scenario, runner = prepare("climb", ctl, 0.3, rungs=2, gait_overrides={"swing_speed": "0.1"})
+    assert isinstance(runner, ClimbGait) and runner.inner is ctl
+    assert runner.gait.rungs == 2 and runner.gait.swing_speed == 0.1
+    assert scenario.phases == PHASES and scenario.rungs == 2
+    # The previous method's reference moves at 0.067 m/s (paper IV-E.2).
+    assert min(runner.lift_schedule) == pytest.approx(-0.067 * 0.0176)
+    with pytest.raises(ParameterError, match="rungs"):
+        prepare("climb", ctl, 0.3, rungs=0)
+
+
+def test_gait_starts_with_the_lift_and_records_phase_and_roles(model: RobotModel) -> None:
+    gait = ClimbGait(make_controller("proposed", model))
+    q0 = lift_postures(model, 2).q[0]
+    gait.reset(q0)
+    q = gait.step(q0)
+    st = gait.state
+    assert PHASES[st.phase] == "lift" and st.role == (0,) * 6 and ROLES[0] == "stance"
+    assert q.shape == (6, 3) and gait.rungs_climbed == 0 and gait.stop_reason is None
+    with pytest.raises(NotImplementedError, match="free or resim"):
+        gait.restore(st)
+    assert set(UPPER_LEGS) == {0, 1, 5}
