@@ -116,3 +116,18 @@ def test_software_in_the_loop_paper_lift(model: RobotModel, tmp_path: Path) -> N
     # record`, none did). The lift still completes, as checked above.
     assert stats["overruns"].iloc[-1] <= 60
     assert replay(out).report["identical"] is True
+
+
+def test_the_climbing_gait_runs_on_the_bus(tmp_path: Path) -> None:
+    """``--scenario climb`` on the Dynamixel backend: the gait drives the servos through the
+    wire protocol and its phase, roles and events are in the log (ideal emulated servos; the
+    climb itself is proven in simulation)."""
+    out = tmp_path / "climb.mcap"
+    with BusEmulator() as bus:
+        argv = ["record", "--backend", "dynamixel", "--port", bus.path, "--scenario", "climb"]
+        assert main([*argv, "--rungs", "1", "--duration", "0.5", "--out", str(out)]) == 0
+    log = open_log(out, strict=True)
+    assert log.metadata["run"]["scenario"] == "climb" and "gait" in log.metadata
+    state = log.frame("/controller/state")
+    assert len(state) == 28 and set(state["phase"]) == {"lift"}
+    assert (state[[f"role/leg{i}" for i in range(6)]] == 0).all().all()  # all legs hold

@@ -1,0 +1,92 @@
+"""The climbing gait in simulation: rungs climbed, hooks on the right rungs (simulator truth),
+servo saturation, determinism; the issue's criteria for both controllers and three ladders."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from asterisk_logs.controllers import make_controller
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.scenarios import prepare
+from sim.experiment import SimRun, simulate
+
+
+def _climb(model: RobotModel, controller: str, rungs: int, spacing_m: float = 0.3) -> SimRun:
+    m = model.with_ladder(rung_spacing_m=spacing_m)
+    scenario, runner = prepare("climb", make_controller(controller, m), spacing_m, rungs=rungs)
+    return simulate(m, runner, scenario)
+
+
+def _criteria(s: dict[str, Any], rungs: int, spacing_m: float) -> None:
+    assert not s["fell"], s["stop_reason"]
+    assert s["gait_stop"] == "done"
+    assert s["rungs_climbed"] == rungs
+    assert s["rise_m"] == pytest.approx(rungs * spacing_m, abs=0.02)
+    assert s["hooks_seated_right"] is True, s["hook_checks"]
+
+
+@pytest.fixture(scope="module")
+def two_rungs(model: RobotModel) -> SimRun:
+    return _climb(model, "proposed", 2)
+
+
+def test_two_rungs_with_the_proposed_method(two_rungs: SimRun) -> None:
+    """The lift, every leg moved to its next rung (checked against truth), the next lift."""
+    s = two_rungs.summary
+    _criteria(s, 2, 0.3)
+    assert len(s["hook_checks"]) == 1  # before the second lift
+    assert s["saturated_servo_max_fraction"] <= 0.05
+    phases = {e.state.phase for e in two_rungs.log.events if e.state is not None}
+    assert phases == {0, 1, 2, 3, 4}  # hold, the three pairs, lift
+
+
+def test_the_climb_is_deterministic(model: RobotModel, two_rungs: SimRun) -> None:
+    again = _climb(model, "proposed", 2)
+    a = np.array([e.state.values for e in two_rungs.log.events if e.state is not None])
+    b = np.array([e.state.values for e in again.log.events if e.state is not None])
+    assert a.shape == b.shape and a.tobytes() == b.tobytes()
+    roles_a = [e.state.role for e in two_rungs.log.events if e.state is not None]
+    roles_b = [e.state.role for e in again.log.events if e.state is not None]
+    assert roles_a == roles_b
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("spacing_m", [0.25, 0.30])
+@pytest.mark.parametrize("controller", ["proposed", "previous"])
+def test_three_rungs(model: RobotModel, controller: str, spacing_m: float) -> None:
+    """Issue criteria: >= 3 rungs without falling, every hook on the right rung."""
+    _criteria(_climb(model, controller, 3, spacing_m).summary, 3, spacing_m)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("spacing_m", [0.25, 0.30])
+def test_no_servo_saturates_more_than_5_percent_with_the_proposed_method(
+    model: RobotModel, spacing_m: float
+) -> None:
+    assert _climb(model, "proposed", 3, spacing_m).summary["saturated_servo_max_fraction"] <= 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: the previous method's lift leaves the mid lower leg (3) carrying the robot, "
+    "and its J3 saturates 12-17 % of a 3-rung climb while the upper legs move (docs/gait.md)",
+)
+def test_no_servo_saturates_more_than_5_percent_with_the_previous_method(
+    model: RobotModel,
+) -> None:
+    assert _climb(model, "previous", 3).summary["saturated_servo_max_fraction"] <= 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: at l = 340 mm (the paper's limit) the lower legs cannot reach the rung at "
+    "the body centre from the body height the first lift ends at (docs/gait.md)",
+)
+@pytest.mark.parametrize("controller", ["proposed", "previous"])
+def test_three_rungs_of_340_mm(model: RobotModel, controller: str) -> None:
+    _criteria(_climb(model, controller, 3, 0.34).summary, 3, 0.34)
