@@ -90,3 +90,19 @@ def test_no_servo_saturates_more_than_5_percent_with_the_previous_method(
 @pytest.mark.parametrize("controller", ["proposed", "previous"])
 def test_three_rungs_of_340_mm(model: RobotModel, controller: str) -> None:
     _criteria(_climb(model, controller, 3, 0.34).summary, 3, 0.34)
+
+
+def test_sim_climb_cli_prints_the_summary(capsys: pytest.CaptureFixture[str]) -> None:
+    import json  # noqa: PLC0415
+
+    from asterisk_logs.cli import main  # noqa: PLC0415
+
+    assert main(["sim", "climb", "--rungs", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("fell", "rungs_climbed", "rise_m", "peak_torque_Nm", "rtf"):
+        assert key in out
+    assert out["rungs_climbed"] == 1 and not out["fell"]
+    assert main(["sim", "climb", "--rungs", "0"]) == 2
+    assert "rungs" in capsys.readouterr().err
+    assert main(["sim", "climb", "--set", "swing_speed=fast"]) == 2
+    assert "swing_speed" in capsys.readouterr().err
