@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
             {"proposed_step_us", "step_over_vectorised", "numpy_over_fused"},
         ),
         ("sim.py", ["--repeats", "1"], {"rtf", "loop_over_replayed", "loop_over_bare"}),
+        ("climb.py", ["--rungs", "1", "--repeats", "1"], {"rtf", "loop_over_replayed"}),
         (
             "log_io.py",
             ["--minutes", "0.05", "--ros2-ticks", "20"],

@@ -68,7 +68,9 @@ def test_resim_climbs_again_with_a_changed_controller(
     assert out.summary["rise_m"] == pytest.approx(0.6, abs=0.02)
 
 
-def test_the_views_show_phase_roles_and_swing_paths(climb_log: RecordResult, tmp_path: Path) -> None:
+def test_the_views_show_phase_roles_and_swing_paths(
+    climb_log: RecordResult, tmp_path: Path
+) -> None:
     rrd = tmp_path / "climb.rrd"
     assert main(["view", str(climb_log.path), "--save", str(rrd)]) == 0
     scalars: dict[str, list[float]] = {}
