@@ -3,6 +3,7 @@ parameters, and the scenario wiring."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -89,7 +90,7 @@ def test_swing_paths_pass_the_rungs_clear_and_stay_in_reach(
 def test_sample_path_spacing_and_ends() -> None:
     pts = sample_path([(0.0, 0.0), (0.1, 0.0), (0.1, 0.05)], 0.01)
     assert pts[0] == (0.0, 0.0) and pts[-1] == pytest.approx((0.1, 0.05))
-    steps = [math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False)]
+    steps = [math.dist(a, b) for a, b in itertools.pairwise(pts)]
     assert max(steps) <= 0.01 + 1e-12
     with pytest.raises(ValueError, match="positive"):
         sample_path(pts, 0.0)
