@@ -14,6 +14,7 @@ marked stale too. ``failures`` counts consecutive failures per servo.
 
 from __future__ import annotations
 
+import select
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -97,6 +98,31 @@ class DynamixelConfig:
     torque_off_on_close: bool = True
 
 
+#: Longest wait for reply bytes in one read of the port [s] (the SDK loops until its timeout).
+_WAIT_S = 0.0005
+
+
+class WaitingPortHandler(sdk.PortHandler):  # type: ignore[misc]
+    """The SDK's PortHandler, waiting for reply bytes in select() instead of spinning.
+
+    The SDK opens the port non-blocking and polls ``readPort`` in a loop until a reply is
+    complete or times out: a core at 100 % for the whole cycle. On a shared 2-core host that
+    starves whatever else runs (an emulator, the recorder's flushes) and shows as overruns of
+    the 17.6 ms period. Waiting in select() returns as soon as a byte arrives, so a reply is
+    read no later; where the port has no file descriptor it reads as the SDK does.
+    """
+
+    def readPort(self, length: int) -> Any:  # noqa: N802 (the SDK's name)
+        data = self.ser.read(length)
+        if data:
+            return data
+        try:
+            select.select([self.ser.fileno()], [], [], _WAIT_S)
+        except (AttributeError, OSError, ValueError):
+            return data
+        return self.ser.read(length)
+
+
 class DynamixelBackend:
     """The robot on a Dynamixel bus (module docstring)."""
 
@@ -105,7 +131,7 @@ class DynamixelBackend:
         self.period_ns = CONTROL_PERIOD_NS
         self._lo = np.tile(np.asarray(model.joint_min_rad), N_LEGS)
         self._hi = np.tile(np.asarray(model.joint_max_rad), N_LEGS)
-        self.port = sdk.PortHandler(config.port)
+        self.port = WaitingPortHandler(config.port)
         self.packet = sdk.PacketHandler(1.0)
         try:
             opened = self.port.openPort()
