@@ -81,15 +81,45 @@ def measure(return_delay: int, cycles: int) -> dict[str, Any]:
     }
 
 
+def host_floor(cycles: int, return_delay: int = 0) -> dict[str, Any]:
+    """The cycle's sleeps alone: 19 waits of wire time / 19, then the rest of the period."""
+    wait = wire_time_s(return_delay) / 19
+    period = CONTROL_PERIOD_NS * 1e-9
+    active = np.empty(cycles)
+    nxt = time.monotonic()
+    for k in range(cycles):
+        t0 = time.perf_counter()
+        for _ in range(19):
+            time.sleep(wait)
+        active[k] = time.perf_counter() - t0
+        nxt += period
+        delay = nxt - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        else:
+            nxt = time.monotonic()
+    return {
+        "cycles": cycles,
+        "active_ms_median": float(np.median(active) * 1e3),
+        "active_ms_max": float(active.max() * 1e3),
+        "overruns": int(np.sum(active > period)),
+        "stalls_over_5ms": int(np.sum(active - 19 * wait > 0.005)),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=10_000)
     parser.add_argument("--default-cycles", type=int, default=1_000)
+    parser.add_argument(
+        "--floor-cycles", type=int, default=None, help="cycles of the host floor (--cycles)"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     runs = [measure(0, args.cycles), measure(250, args.default_cycles)]
+    floor = host_floor(args.floor_cycles or args.cycles)
     if args.json:
-        print(json.dumps(runs, indent=2))
+        print(json.dumps({"runs": runs, "host_floor": floor}, indent=2))
         return 0
     for r in runs:
         ok = "meets" if r["overruns"] == 0 else "misses"
@@ -100,6 +130,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['host_overhead_ms_median']:.2f} ms; overruns of 17.6 ms: {r['overruns']}"
             + (f" (target: none: {ok})" if r["return_delay"] == 0 else "")
         )
+    print(
+        f"host floor, {floor['cycles']} cycles of the same sleeps with no bus: active "
+        f"{floor['active_ms_median']:.2f} ms median, {floor['active_ms_max']:.2f} max; "
+        f"overruns of 17.6 ms: {floor['overruns']}; sleeps woken > 5 ms late: "
+        f"{floor['stalls_over_5ms']}"
+    )
     return 0
 
 

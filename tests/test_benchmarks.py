@@ -24,6 +24,11 @@ ROOT = Path(__file__).resolve().parents[1]
         ("sim.py", ["--repeats", "1"], {"rtf", "loop_over_replayed", "loop_over_bare"}),
         ("climb.py", ["--rungs", "1", "--repeats", "1"], {"rtf", "loop_over_replayed"}),
         (
+            "bus.py",
+            ["--cycles", "40", "--default-cycles", "10", "--floor-cycles", "40"],
+            {"runs", "host_floor"},
+        ),
+        (
             "log_io.py",
             ["--minutes", "0.05", "--ros2-ticks", "20"],
             {"write_ratio", "load_ratio_vs_mcap_ros2", "load_ratio_vs_rosbags", "bytes_per_minute"},
