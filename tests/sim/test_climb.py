@@ -14,10 +14,17 @@ from asterisk_logs.scenarios import prepare
 from sim.experiment import SimRun, simulate
 
 
-def _climb(model: RobotModel, controller: str, rungs: int, spacing_m: float = 0.3) -> SimRun:
+def _climb(
+    model: RobotModel,
+    controller: str,
+    rungs: int,
+    spacing_m: float = 0.3,
+    *,
+    realistic: bool = False,
+) -> SimRun:
     m = model.with_ladder(rung_spacing_m=spacing_m)
     scenario, runner = prepare("climb", make_controller(controller, m), spacing_m, rungs=rungs)
-    return simulate(m, runner, scenario)
+    return simulate(m, runner, scenario, realistic=realistic)
 
 
 def _criteria(s: dict[str, Any], rungs: int, spacing_m: float) -> None:
@@ -67,6 +74,15 @@ def test_no_servo_saturates_more_than_5_percent_with_the_proposed_method(
     model: RobotModel, spacing_m: float
 ) -> None:
     assert _climb(model, "proposed", 3, spacing_m).summary["saturated_servo_max_fraction"] <= 0.05
+
+
+@pytest.mark.slow
+def test_three_rungs_with_realistic_servos_and_the_proposed_method(model: RobotModel) -> None:
+    """The DX-117-like servo law (dead band, punch, slope) instead of the ideal spring."""
+    s = _climb(model, "proposed", 3, realistic=True).summary
+    _criteria(s, 3, 0.3)
+    assert s["servo"] == "realistic"
+    assert s["saturated_servo_max_fraction"] <= 0.05
 
 
 @pytest.mark.slow
