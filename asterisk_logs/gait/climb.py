@@ -151,6 +151,7 @@ class ClimbGait(LegTransfer):
         self._aim = (0.0, 0.0)
         self._s = 0.0
         self._tries = 0
+        self._strikes = 0
         self._shift = 1.0
         self._retract = False
         self.stop_reason = None

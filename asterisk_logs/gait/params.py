@@ -38,6 +38,8 @@ _MIN_BEND_RAD = 0.26
 _RISE_TICKS = 20
 #: Tries to unhook a leg: in line with the rung, then the U's play to either side.
 _UNHOOK_TRIES = 3
+#: Fresh swing plans after a swinging hook struck something, before the gait stops.
+_SWING_REPLANS = 2
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
 _PRESS_TICKS = 5
 #: Samples a leg waits, released or at its approach point, before its hook moves near a rung.

@@ -50,6 +50,7 @@ class TransferPlanning:
     _aim: Point
     _s: float
     _tries: int
+    _strikes: int
     _shift: float
     _retract: bool
     _swing_step: float
@@ -162,15 +163,20 @@ class TransferPlanning:
             return
         self._replan = False
         here = (self._p_d[3 * leg], self._p_d[3 * leg + 2])
-        between = 0.5 * (self._rung_point[1] + target[1])
+        z_old, z_new = self._rung_point[1], target[1]
         rungs = (self._rung_point, target)
         # The natural sides, then in front, then behind; wide of the rungs if the leg reaches.
+        # A path that crosses the rung plane does so half-way between the rungs, or else a
+        # quarter of the way from the next rung or from the old one (near its J1 a leg cannot
+        # fold enough to pass half-way: leg 3 at l = 340 mm).
         # The path comes in ``side_clearance`` / 2 farther out than the approach point, then
         # moves straight onto it along the U: the hook's prongs pass well clear of the rung.
         side_c = self.gait.side_clearance
         far = self._hook_point(leg, target, c + 0.5 * side_c)
         entry = [far, ap] if far is not None else [ap]
-        for clear, free in itertools.product((1.25, 1.0, 0.8), (0.0, -1.0, 1.0)):
+        options = itertools.product((0.5, 0.75, 0.25), (1.25, 1.0, 0.8), (0.0, -1.0, 1.0))
+        for f, clear, free in options:
+            between = z_old + f * (z_new - z_old)
             pts = swing_waypoints(here, entry[0], rungs, between, clear * side_c, free)
             pts += entry[1:]
             if all(self._reachable(leg, p) for p in sample_path(pts, 0.01)):

@@ -17,6 +17,7 @@ from asterisk_logs.gait.params import (
     _SETTLE_TICKS,
     _STANCE,
     _SWING,
+    _SWING_REPLANS,
     _UNHOOK,
     _UNHOOK_TRIES,
     _UNLOAD,
@@ -51,6 +52,7 @@ class LegTransfer(TransferPlanning):
             self._role[leg] = _UNLOAD
             self._sub_tick = 0
             self._quiet = 0
+            self._strikes = 0
         elif role == _UNLOAD:
             self._unload_tick(leg, feet, err)
         elif role == _UNHOOK:
@@ -59,11 +61,27 @@ class LegTransfer(TransferPlanning):
             if self._replan:
                 self._plan_swing(leg, feet, e, support)
             elif err > g.caught_error:
-                self._fault(f"leg {leg} struck something while swinging (E {err * 1e3:.1f} mm)")
+                self._struck(leg, feet, e, support, err)
             elif not self._follow(leg):
                 self._plan_approach(leg, feet, e, support)
         elif role == _APPROACH:
             self._approach_tick(leg, e)
+
+    def _struck(self, leg: int, feet: Flat, e: Flat, support: Flat, err: float) -> None:
+        """A swinging hook met something (the body moved since the plan): it stops where its
+        foot is, the rungs are located again, and the swing is planned anew from there."""
+        what = f"leg {leg} struck something while swinging (E {err * 1e3:.1f} mm)"
+        if self._strikes >= _SWING_REPLANS:
+            self._fault(what)
+            return
+        self._strikes += 1
+        self.events.append(f"gait: {what}: stops and plans again from there")
+        i = 3 * leg
+        self._set_foot(leg, (feet[i], feet[i + 2]))
+        ladder = self._ladder(feet, e, support, leg)
+        self._rung_point = ladder.at(self._rung[leg], feet[i + 1])
+        self._path = []
+        self._replan = True
 
     def _unload_tick(self, leg: int, feet: Flat, err: float) -> None:
         """The command follows the measured foot until the servo's error (its load) is gone."""

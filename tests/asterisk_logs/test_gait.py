@@ -144,3 +144,32 @@ def test_gait_starts_with_the_lift_and_records_phase_and_roles(model: RobotModel
     with pytest.raises(NotImplementedError, match="free or resim"):
         gait.restore(st)
     assert set(UPPER_LEGS) == {0, 1, 5}
+
+
+def _swinging_leg_struck(model: RobotModel, strikes: int) -> ClimbGait:
+    """A gait whose leg 1 swings in phase 2 and whose foot lags its command by 10 mm."""
+    gait = ClimbGait(make_controller("proposed", model))
+    q0 = lift_postures(model, 2).q[0]
+    gait.reset(q0)
+    gait.step(q0)  # the first record
+    gait._phase = PHASES.index("left")
+    gait._role[1] = ROLES.index("swing")
+    gait._path = [(gait._p_d[3], gait._p_d[5])] * 50
+    gait._strikes = strikes
+    gait._p_d[3] += 0.010
+    gait.step(q0)
+    return gait
+
+
+def test_a_struck_swing_stops_at_the_foot_and_plans_again(model: RobotModel) -> None:
+    gait = _swinging_leg_struck(model, 0)
+    assert gait.stop_reason is None
+    assert any("leg 1 struck something while swinging" in e for e in gait.drain_events())
+    foot = gait._tk.feet(gait.state.q_cmd.ravel().tolist())
+    assert gait._replan and gait._path == [] and gait._strikes == 1
+    assert gait.state.p_d[1, 0] == pytest.approx(foot[3], abs=1e-6)  # no longer pushing
+
+
+def test_the_third_strike_of_a_swing_stops_the_gait(model: RobotModel) -> None:
+    gait = _swinging_leg_struck(model, 2)
+    assert gait.stop_reason is not None and "struck something while swinging" in gait.stop_reason

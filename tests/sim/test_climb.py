@@ -100,12 +100,23 @@ def test_no_servo_saturates_more_than_5_percent_with_the_previous_method(
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="open: at l = 340 mm (the paper's limit) the lower legs cannot reach the rung at "
-    "the body centre from the body height the first lift ends at (docs/gait.md)",
+    reason="open: at l = 340 mm (the paper's limit) the third cycle fails (leg 2 caught while "
+    "unhooking, or leg 4's prongs strike its rung on every try), and leg 3's J3 saturates for "
+    "14-25 % of the climb (docs/gait.md)",
 )
 @pytest.mark.parametrize("controller", ["proposed", "previous"])
 def test_three_rungs_of_340_mm(model: RobotModel, controller: str) -> None:
     _criteria(_climb(model, controller, 3, 0.34).summary, 3, 0.34)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["proposed", "previous"])
+def test_two_rungs_of_340_mm(model: RobotModel, controller: str) -> None:
+    """What the gait reaches at 340 mm: leg 3 passes its rungs low or high where it cannot fold
+    enough to pass half-way, and a swing that strikes something plans again (1 rung without)."""
+    s = _climb(model, controller, 2, 0.34).summary
+    assert not s["fell"] and s["gait_stop"] == "done" and s["rungs_climbed"] == 2
+    assert s["rise_m"] == pytest.approx(0.68, abs=0.02)
 
 
 def test_sim_climb_cli_prints_the_summary(capsys: pytest.CaptureFixture[str]) -> None:
