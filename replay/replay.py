@@ -128,6 +128,9 @@ def build_controller(
         gait_over = {k: v for k, v in overrides.items() if k in names}
         overrides = {k: v for k, v in overrides.items() if k not in names}
     base: dict[str, float | str] = {k: v for k, v in inputs.params.items() if k in known}
+    if inputs.params:  # parameters added after the log was recorded: as the code was then
+        legacy = type(probe.params).legacy
+        base.update({k: v for k, v in legacy.items() if k in known and k not in inputs.params})
     base.update(overrides)
     ctl = make_controller(ref, inputs.model, base)
     if gait_meta is None:

@@ -12,7 +12,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, Protocol, Self, runtime_checkable
+from typing import Any, ClassVar, Protocol, Self, runtime_checkable
 
 from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.errors import ParameterError
@@ -35,7 +35,13 @@ def param(default: float, unit: str, source: str) -> Any:
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Base of the per-controller frozen parameter dataclasses (fields made with ``param``)."""
+    """Base of the per-controller frozen parameter dataclasses (fields made with ``param``).
+
+    ``legacy``: values of parameters added later, as the code behaved before them; replay uses
+    them for a log whose metadata lacks the parameter, so an older log replays as recorded.
+    """
+
+    legacy: ClassVar[dict[str, float]] = {}
 
     def __post_init__(self) -> None:
         for f in fields(self):

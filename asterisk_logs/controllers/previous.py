@@ -2,8 +2,18 @@
 
 The upper left and right legs (1, 5) and the mid lower leg (3) support the robot; leg 3 follows
 the reference p̂_dz3 (the ideal position of the mid lower foot, moving at the reference speed);
-legs 1 and 5 hold K3 times leg 3's tracking error. The other legs are kept from pressing on the
-rungs (paper IV-E.1): they follow the body motion with zero position error (gain K_free).
+legs 1 and 5 hold K3 times leg 3's position error e_z3 = p_dz3 - p_z3, so that they carry K3
+times its load. The other legs are kept from pressing on the rungs (paper IV-E.1): they follow
+the body motion with zero position error (gain K_free).
+
+Eq. (11) is printed with leg 3's tracking error p̂_dz3 - p_z3 in place of e_z3. The text
+around it asks for the load reading: the upper legs are controlled "to cause the same error ...
+as the position error of the mid lower leg multiplied by a ratio which determines how much
+force the upper legs support", K3 is "the ratio of forces which each leg supports", the method
+"balance[s] their loads", and in Fig. 10 "the three position errors changed equally". With the
+printed term the tracking error vanishes whenever leg 3 has caught up with its reference, and
+leg 3 then carries the robot alone (E3 = 42 mm, 10 % of the lift at stall torque, against 8 mm
+on legs 1 and 5). ``balance_load = 0`` restores the printed term (docs/simulation.md).
 """
 
 from __future__ import annotations
@@ -21,6 +31,7 @@ from asterisk_logs.controllers.footspace import (
     force_margin_eq5,
     leg_sum,
 )
+from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 
@@ -44,6 +55,23 @@ class PreviousParams(ControllerParams):
         0.5, "1", "not in the paper: zero-error gain of the non-supporting legs, = K2x/K2z of IV-D"
     )
     r: float = param(0.020, "m", "paper IV-D; only for the f_m record of eq. (5)")
+    balance_load: float = param(
+        1.0,
+        "1",
+        "our reading of IV-E.1 (module docstring): 1 = legs 1, 5 hold K3 x e_z3 (leg 3's load), "
+        "0 = K3 x (p̂_dz3 - p_z3) as eq. (11) is printed",
+    )
+
+    #: Logs recorded before ``balance_load`` existed ran the printed term.
+    legacy: ClassVar[dict[str, float]] = {"balance_load": 0.0}
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.balance_load not in (0.0, 1.0):
+            raise ParameterError(
+                f"balance_load = {self.balance_load}",
+                "give 1 (legs 1, 5 follow leg 3's load error) or 0 (its tracking error)",
+            )
 
 
 class ThreeLegController(FootSpaceController):
@@ -74,9 +102,10 @@ class ThreeLegController(FootSpaceController):
         track = np.asarray(z_ref) - m.p_z[..., REFERENCE_LEG]  # p̂_dz3 − p_z3
         p_dz = m.p_dz + move + p.K_free * (0.0 - m.e_z)
         p_dz[..., REFERENCE_LEG] = m.p_dz[..., REFERENCE_LEG] + p.K1 * track
+        ref = m.e_z[..., REFERENCE_LEG] if p.balance_load else track
         for leg in (1, 5):
             p_dz[..., leg] = m.p_dz[..., leg] + p.K2 * (
-                p.K3 * track - (m.p_dz[..., leg] - m.p_z[..., leg])
+                p.K3 * ref - (m.p_dz[..., leg] - m.p_z[..., leg])
             )
         on = self.support > 0
         p_dx = np.where(

@@ -152,6 +152,7 @@ class ClimbGait(LegTransfer):
         self._s = 0.0
         self._tries = 0
         self._strikes = 0
+        self._catch_side = 1.0
         self._shift = 1.0
         self._retract = False
         self.stop_reason = None

@@ -36,8 +36,9 @@ _TRIM_STEP_M = 0.0005
 _MIN_BEND_RAD = 0.26
 #: Samples over which a released foot rises by ``unload_rise``.
 _RISE_TICKS = 20
-#: Tries to unhook a leg: in line with the rung, then the U's play to either side.
-_UNHOOK_TRIES = 3
+#: Tries to unhook a leg: the U's exit shifted across by these multiples of ``hook_play``,
+#: towards the side the first catch showed the rung on (in line, 1, 2, then the other side).
+_UNHOOK_SHIFTS = (0.0, 1.0, 2.0, -1.0, -2.0)
 #: Fresh swing plans after a swinging hook struck something, before the gait stops.
 _SWING_REPLANS = 2
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).

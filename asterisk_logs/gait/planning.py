@@ -51,6 +51,7 @@ class TransferPlanning:
     _s: float
     _tries: int
     _strikes: int
+    _catch_side: float
     _shift: float
     _retract: bool
     _swing_step: float

@@ -19,7 +19,7 @@ from asterisk_logs.gait.params import (
     _SWING,
     _SWING_REPLANS,
     _UNHOOK,
-    _UNHOOK_TRIES,
+    _UNHOOK_SHIFTS,
     _UNLOAD,
     PAIRS,
     max_tries,
@@ -53,6 +53,7 @@ class LegTransfer(TransferPlanning):
             self._sub_tick = 0
             self._quiet = 0
             self._strikes = 0
+            self._catch_side = 1.0
         elif role == _UNLOAD:
             self._unload_tick(leg, feet, err)
         elif role == _UNHOOK:
@@ -112,7 +113,8 @@ class LegTransfer(TransferPlanning):
         command is trimmed across the U so that the measured hook centre stays in line with
         the rung (the leg's own weight sags the foot as it reaches out). A hook whose error
         reaches ``caught_error`` rubs a prong on the rung: it moves back in and leaves again
-        ``hook_play`` to one side, then to the other.
+        ``hook_play`` to the side its error across the U points to (where the rung holds it),
+        then to the other.
         """
         g = self.gait
         i = 3 * leg
@@ -133,10 +135,16 @@ class LegTransfer(TransferPlanning):
             self._sub_tick = 0
             return
         if err > g.caught_error:
-            if self._unhook_try + 1 >= _UNHOOK_TRIES:
+            if self._unhook_try + 1 >= len(_UNHOOK_SHIFTS):
                 self._fault(f"leg {leg} caught on its rung while unhooking, on every try")
             else:
-                self.events.append(f"gait: leg {leg} caught on its rung: backs in, tries aside")
+                if self._unhook_try == 0:
+                    # The rung holds the hook back from the side it lies on: the error across
+                    # the U points to it, and the next try leaves with the U shifted that way.
+                    across = e[i] * -sz + e[i + 2] * sx
+                    self._catch_side = 1.0 if across >= 0 else -1.0
+                side = "the other side" if _UNHOOK_SHIFTS[self._unhook_try + 1] < 0 else "aside"
+                self.events.append(f"gait: leg {leg} caught on its rung: backs in, tries {side}")
                 self._backing = True
             return
         self._trim += g.unload_gain * ((rx - feet[i]) * -sz + (rz - feet[i + 2]) * sx)
@@ -167,7 +175,7 @@ class LegTransfer(TransferPlanning):
             along = min(max(along, -_CHANNEL_M), g.hook_play)  # inside the U
             self._exit_base = (feet[i] + along * sx, feet[i + 2] + along * sz)
             self._s0 = -along  # the exit starts where the hook is
-        off = (0.0, g.hook_play, -g.hook_play)[self._unhook_try]
+        off = _UNHOOK_SHIFTS[self._unhook_try] * g.hook_play * self._catch_side
         bx, bz = self._exit_base
         self._rung_point = (bx - off * sz, bz + off * sx)
         self._s = self._s0

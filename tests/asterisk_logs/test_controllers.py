@@ -18,6 +18,7 @@ from asterisk_logs.controllers import (
     ControllerState,
     ForceDistributionController,
     Measurement,
+    PreviousParams,
     ProposedParams,
     ThreeLegController,
     make_controller,
@@ -213,8 +214,11 @@ def test_proposed_supporting_legs_at_the_start_of_the_lift() -> None:
 
 
 # ---------------------------------------------------------------- previous method
-def test_previous_method_follows_eq10_and_eq11() -> None:
-    ctl = ThreeLegController(MODEL)
+@pytest.mark.parametrize("balance_load", [1.0, 0.0])
+def test_previous_method_follows_eq10_and_eq11(balance_load: float) -> None:
+    """Eq. (10) for leg 3; eq. (11) for legs 1, 5 with leg 3's load error e_z3 (the text's
+    reading, the default) or its tracking error p̂_dz3 - p_z3 (as printed)."""
+    ctl = ThreeLegController(MODEL, PreviousParams(balance_load=balance_load))
     ctl.reset(Q0)
     rng = np.random.default_rng(5)
     q = Q0 + rng.normal(0, 0.003, Q0.shape)
@@ -226,10 +230,17 @@ def test_previous_method_follows_eq10_and_eq11() -> None:
     assert s.z_ref == pytest.approx(p_hat)
     track = p_hat - p[3, 2]
     assert s.p_d[3, 2] == pytest.approx(p_d0[3, 2] + 0.1 * track, abs=1e-14)
+    ref = (p_d0[3, 2] - p[3, 2]) if balance_load else track
     for leg in (1, 5):
-        expect = p_d0[leg, 2] + 0.1 * (1.2 * track - (p_d0[leg, 2] - p[leg, 2]))
+        expect = p_d0[leg, 2] + 0.1 * (1.2 * ref - (p_d0[leg, 2] - p[leg, 2]))
         assert s.p_d[leg, 2] == pytest.approx(expect, abs=1e-14)
     np.testing.assert_array_equal(s.s_z, [0, 1, 0, 1, 0, 1])
+
+
+def test_previous_method_reading_is_validated() -> None:
+    assert PreviousParams().balance_load == 1.0 and PreviousParams.legacy == {"balance_load": 0.0}
+    with pytest.raises(ParameterError, match="balance_load"):
+        make_controller("previous", MODEL, {"balance_load": "0.5"})
 
 
 # ------------------------------------------------------------ parameters, registry

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from asterisk_logs.cli import main
+from asterisk_logs.controllers import PreviousParams
 from asterisk_logs.log.load import open_log
 from recorder.record import RecordResult
 from recorder.writer import LogWriter
-from replay.replay import ReplayError, replay
+from replay.replay import ReplayError, build_controller, load_inputs, replay
 
 
 def test_free_replay_of_the_unmodified_controller_is_bit_identical(lift_log: RecordResult) -> None:
@@ -147,3 +148,19 @@ def test_python_api_returns_dataframes(lift_log: RecordResult) -> None:
     leg1 = d[["p_d_x/leg1", "p_d_y/leg1", "p_d_z/leg1"]].abs().to_numpy().max()
     assert leg1 == r.report["signals"]["p_d"]["per_leg"]["leg 1"]["max_abs"] > 0
     assert (replay(lift_log.path).diff().abs().to_numpy() == 0).all()
+
+
+def test_a_log_from_before_a_parameter_existed_replays_as_recorded(
+    lift_log: RecordResult,
+) -> None:
+    """A previous-method log without ``balance_load`` ran the printed eq. (11) term: replay
+    rebuilds it with the legacy value; a log that has the parameter keeps its own."""
+    inputs = load_inputs(lift_log.path)
+    inputs.params.update({"K1": 0.1, "balance_load": 1.0})
+    ctl = build_controller(inputs, "previous", {})
+    assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
+    del inputs.params["balance_load"]
+    ctl = build_controller(inputs, "previous", {})
+    assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 0.0
+    ctl = build_controller(inputs, "previous", {"balance_load": "1"})
+    assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
