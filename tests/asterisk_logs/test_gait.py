@@ -173,3 +173,23 @@ def test_a_struck_swing_stops_at_the_foot_and_plans_again(model: RobotModel) -> 
 def test_the_third_strike_of_a_swing_stops_the_gait(model: RobotModel) -> None:
     gait = _swinging_leg_struck(model, 2)
     assert gait.stop_reason is not None and "struck something while swinging" in gait.stop_reason
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_caught_unhook_tries_the_side_its_error_points_to(model: RobotModel, side: float) -> None:
+    """Caught (E > 8 mm): the error across the U names the side the rung holds the hook from;
+    the next try leaves with the U shifted that way by its play."""
+    gait = ClimbGait(make_controller("proposed", model))
+    q0 = lift_postures(model, 2).q[0]
+    gait.reset(q0)
+    gait.step(q0)
+    gait._phase = PHASES.index("left")
+    gait._role[1] = ROLES.index("unhook")
+    gait._sub_tick = 100  # past the settling samples
+    _, support = gait._tk.forward(q0.ravel().tolist())
+    sx, sz = support[2], support[3]
+    gait._p_d[3] += side * 0.010 * -sz  # 10 mm across the U (direction (-s_dz, s_dx))
+    gait._p_d[5] += side * 0.010 * sx
+    gait.step(q0)
+    assert gait.stop_reason is None and gait._backing and gait._catch_side == side
+    assert any("leg 1 caught on its rung: backs in, tries aside" in e for e in gait.events)
