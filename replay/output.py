@@ -15,11 +15,10 @@ import numpy as np
 
 from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.kinematics import kinematics
-from asterisk_logs.log import schema
 from recorder.encode import JointStateEncoder, StateEncoder
 from recorder.record import event_payload
 from recorder.writer import LogWriter
-from replay.replay import ReplayInputs, ReplayResult
+from replay.replay import ReplayInputs, ReplayResult, state_array
 
 __all__ = ["write_replay_log"]
 
@@ -32,8 +31,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
     scan = src._scan
     ctl = result.controller
     k = kinematics(inputs.model)
-    state_ch = scan.by_topic()["/controller/state"]
-    raw = np.frombuffer(scan.payload_bytes(state_ch), dtype=schema.CONTROLLER_STATE.dtype)
+    raw = state_array(src, src.path)
     phases, held = raw["phase"], raw["held"]
     if result.phase is not None:  # a gait: its own phases and roles of the replay
         phases = result.phase

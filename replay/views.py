@@ -21,7 +21,8 @@ import rerun.blueprint as rrb
 
 from asterisk_logs.geometry import RobotModel, model_from_text
 from asterisk_logs.kinematics import FloatArray, kinematics
-from asterisk_logs.log.load import Log
+from asterisk_logs.log.load import FIXED_SCHEMAS, Log
+from asterisk_logs.log.scan import LogFormatError
 from replay.gait_views import send_gait
 
 __all__ = ["LEG_COLORS", "blueprint", "build_recording", "run_names"]
@@ -87,6 +88,13 @@ def _frame(
     key = (id(log), topic)
     frame = _CACHE.get(key)
     if frame is None:
+        ch = log._channels.get(topic)
+        ours = ch is not None and ch.schema is not None and ch.schema.name in FIXED_SCHEMAS
+        if ours and ch is not None and ch.times and log.fixed_layout(ch) is None:
+            raise LogFormatError(
+                f"{log.path}: the {topic} messages are not the asterisk-logs layout",
+                "view shows logs written by asterisk record (schema 1.0 or 1.1)",
+            )
         frame = _CACHE[key] = log.frame(topic)
     if start is None and end is None:
         return frame

@@ -28,7 +28,7 @@ from asterisk_logs.log import schema
 from asterisk_logs.log.cdr import FixedLayout
 from asterisk_logs.log.scan import ChannelData, LogFormatError, Scan, scan
 
-__all__ = ["Log", "LogDamageWarning", "LogFormatError", "open_log"]
+__all__ = ["FIXED_SCHEMAS", "Log", "LogDamageWarning", "LogFormatError", "open_log"]
 
 _LEGS = [f"leg{i}" for i in range(N_LEGS)]
 
@@ -121,13 +121,20 @@ def _bus_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
 
 
 #: Schema name -> (fixed layout, columns of its structured array) for our channels.
-_FAST: dict[str, tuple[FixedLayout, Callable[[npt.NDArray[np.void]], dict[str, Any]]]] = {
-    "sensor_msgs/msg/JointState": (schema.joint_state_layout(), _joint_columns),
-    "asterisk_msgs/msg/ControllerState": (schema.CONTROLLER_STATE, _state_columns),
-    "asterisk_msgs/msg/ContactForces": (schema.CONTACT_FORCES, _contact_columns),
-    "tf2_msgs/msg/TFMessage": (schema.tf_layout(schema.robot_frames()), _tf_columns),
-    "asterisk_msgs/msg/BusStats": (schema.BUS_STATS, _bus_columns),
+_Columns = Callable[[npt.NDArray[np.void]], dict[str, Any]]
+#: Schema name -> the fixed layouts its messages may have (newest first) and their columns.
+_FAST: dict[str, tuple[tuple[FixedLayout, ...], _Columns]] = {
+    "sensor_msgs/msg/JointState": ((schema.joint_state_layout(),), _joint_columns),
+    "asterisk_msgs/msg/ControllerState": (
+        (schema.CONTROLLER_STATE, schema.CONTROLLER_STATE_1_0),
+        _state_columns,
+    ),
+    "asterisk_msgs/msg/ContactForces": ((schema.CONTACT_FORCES,), _contact_columns),
+    "tf2_msgs/msg/TFMessage": ((schema.tf_layout(schema.robot_frames()),), _tf_columns),
+    "asterisk_msgs/msg/BusStats": ((schema.BUS_STATS,), _bus_columns),
 }
+#: Schemas read through a fixed layout: a message of another shape is not an asterisk-logs one.
+FIXED_SCHEMAS = frozenset(_FAST)
 
 
 def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
@@ -271,16 +278,26 @@ class Log:
     def _decode(self, ch: ChannelData, index: npt.NDArray[np.int64] | None) -> dict[str, Any]:
         name = ch.schema.name if ch.schema else ""
         fast = _FAST.get(name)
-        if fast is not None and ch.times:
-            layout, columns = fast
-            first = self._scan.payloads(ch, np.array([0]))[0]
-            sizes = {n for _, _, n in ch.where}
-            if sizes == {layout.message_size} and layout.matches(first):
-                if index is not None and index.size == 0:
-                    return columns(np.zeros(0, dtype=layout.dtype))
-                arr = np.frombuffer(self._scan.payload_bytes(ch, index), dtype=layout.dtype)
-                return columns(arr)
+        layout = self.fixed_layout(ch)
+        if fast is not None and layout is not None:
+            columns = fast[1]
+            if index is not None and index.size == 0:
+                return columns(np.zeros(0, dtype=layout.dtype))
+            arr = np.frombuffer(self._scan.payload_bytes(ch, index), dtype=layout.dtype)
+            return columns(arr)
         return self._decode_generic(ch, index)
+
+    def fixed_layout(self, ch: ChannelData) -> FixedLayout | None:
+        """The fixed layout (of this or an older schema) every message of ``ch`` has, or None."""
+        fast = _FAST.get(ch.schema.name if ch.schema else "")
+        if fast is None or not ch.times:
+            return None
+        first = self._scan.payloads(ch, np.array([0]))[0]
+        sizes = {n for _, _, n in ch.where}
+        for layout in fast[0]:
+            if sizes == {layout.message_size} and layout.matches(first):
+                return layout
+        return None
 
     def _decode_generic(
         self, ch: ChannelData, index: npt.NDArray[np.int64] | None

@@ -37,6 +37,7 @@ __all__ = [
     "BUS_STATS",
     "CONTACT_FORCES",
     "CONTROLLER_STATE",
+    "CONTROLLER_STATE_1_0",
     "HARDWARE_TOPICS",
     "JOINT_NAMES",
     "LINK_FRAMES",
@@ -185,7 +186,7 @@ def joint_state_layout(names: tuple[str, ...] = JOINT_NAMES, frame_id: str = "")
     return FixedLayout(fields)
 
 
-def _controller_state_layout() -> FixedLayout:
+def _controller_state_layout(version: str = SCHEMA_VERSION) -> FixedLayout:
     fields = [*_STAMP, Field("tick", "Q"), Field("phase", "B"), Field("held", "?")]
     names = {"E": "e_norm"}
     for name, shape in STATE_LAYOUT:
@@ -194,7 +195,8 @@ def _controller_state_layout() -> FixedLayout:
             size *= s
         fields.append(Field(names.get(name, name), "d", size))
     fields += [Field(n, "d") for n in ("f_x1", "f_x2", "e_zsum", "d_move", "z_ref")]
-    fields.append(Field("role", "B", 6))  # schema 1.1
+    if version != "1.0":
+        fields.append(Field("role", "B", 6))  # schema 1.1
     layout = FixedLayout(fields)
     # The per-leg arrays are the ControllerState buffer, in order: one bytes copy encodes them.
     first, last = layout.offset("p"), layout.offset("reachable")
@@ -204,6 +206,8 @@ def _controller_state_layout() -> FixedLayout:
 
 #: /controller/state: the ControllerState buffer (STATE_LAYOUT order) then the scalars.
 CONTROLLER_STATE = _controller_state_layout()
+#: /controller/state as schema 1.0 wrote it (no ``role``); still read.
+CONTROLLER_STATE_1_0 = _controller_state_layout("1.0")
 #: /bus/stats.
 BUS_STATS = FixedLayout(
     [

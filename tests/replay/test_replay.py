@@ -7,10 +7,12 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from asterisk_logs.cli import main
 from asterisk_logs.controllers import PreviousParams
+from asterisk_logs.log import schema
 from asterisk_logs.log.load import open_log
 from recorder.record import RecordResult
 from recorder.writer import LogWriter
@@ -164,3 +166,49 @@ def test_a_log_from_before_a_parameter_existed_replays_as_recorded(
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 0.0
     ctl = build_controller(inputs, "previous", {"balance_load": "1"})
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
+
+
+def _as_schema_1_0(src: Path, out: Path, cut: int = 6) -> Path:
+    """The log at ``src`` as schema 1.0 wrote it: /controller/state without the 6 role bytes
+    (``cut``: other numbers of bytes make messages of no known layout)."""
+    log = open_log(src)
+    v10 = schema.CONTROLLER_STATE.message_size - cut
+    assert schema.CONTROLLER_STATE_1_0.message_size == schema.CONTROLLER_STATE.message_size - 6
+    with LogWriter(out, topics=()) as w:
+        for topic in log.topics:
+            w.add_channel(topic)
+        for name, data in log.metadata.items():
+            w.add_metadata(name, {**data, "version": "1.0"} if name == "schema" else data)
+        w.add_attachment("geometry.toml", "application/toml", log.attachment("geometry.toml"), 0)
+        for topic in log.topics:
+            ch = log._channels[topic]
+            payloads = log._scan.payloads(ch, np.arange(len(ch.times)))
+            for t, payload in zip(ch.times, payloads, strict=True):
+                data = bytes(payload)
+                w.write(topic, int(t), data[:v10] if topic == "/controller/state" else data)
+    return out
+
+
+def test_a_schema_1_0_log_loads_views_and_replays(
+    lift_log: RecordResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    old = _as_schema_1_0(lift_log.path, tmp_path / "v10.mcap")
+    new = open_log(lift_log.path).frame("/controller/state")
+    frame = open_log(old).frame("/controller/state")
+    assert "f_m/leg0" in frame.columns and not any(c.startswith("role/") for c in frame.columns)
+    pd.testing.assert_frame_equal(frame, new[frame.columns])
+    assert replay(old).report["identical"]
+    assert main(["view", str(old), "--save", str(tmp_path / "v10.rrd")]) == 0
+    assert main(["replay", str(old), "--out", str(tmp_path / "r10.mcap")]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_state_messages_of_an_unknown_layout_exit_2_from_view_and_replay(
+    lift_log: RecordResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    odd = _as_schema_1_0(lift_log.path, tmp_path / "odd.mcap", cut=10)
+    assert main(["view", str(odd), "--save", str(tmp_path / "odd.rrd")]) == 2
+    assert main(["replay", str(odd), "--out", str(tmp_path / "r.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("/controller/state messages are not the asterisk-logs layout") == 2
+    assert "Traceback" not in err
