@@ -103,7 +103,7 @@ def host_floor(cycles: int, return_delay: int = 0) -> dict[str, Any]:
         "active_ms_median": float(np.median(active) * 1e3),
         "active_ms_max": float(active.max() * 1e3),
         "overruns": int(np.sum(active > period)),
-        "stalls_over_5ms": int(np.sum(active - 19 * wait > 0.005)),
+        "cycles_woken_5ms_late": int(np.sum(active - 19 * wait > 0.005)),
     }
 
 
@@ -116,8 +116,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    floor_n = args.cycles if args.floor_cycles is None else args.floor_cycles
+    if min(args.cycles, args.default_cycles, floor_n) < 1:
+        parser.error("give at least 1 cycle for each run")
     runs = [measure(0, args.cycles), measure(250, args.default_cycles)]
-    floor = host_floor(args.floor_cycles or args.cycles)
+    floor = host_floor(floor_n)
     if args.json:
         print(json.dumps({"runs": runs, "host_floor": floor}, indent=2))
         return 0
@@ -133,8 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"host floor, {floor['cycles']} cycles of the same sleeps with no bus: active "
         f"{floor['active_ms_median']:.2f} ms median, {floor['active_ms_max']:.2f} max; "
-        f"overruns of 17.6 ms: {floor['overruns']}; sleeps woken > 5 ms late: "
-        f"{floor['stalls_over_5ms']}"
+        f"overruns of 17.6 ms: {floor['overruns']}; cycles whose sleeps ended > 5 ms late "
+        f"in all: {floor['cycles_woken_5ms_late']}"
     )
     return 0
 

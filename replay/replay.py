@@ -110,6 +110,8 @@ def load_inputs(path: str | Path) -> ReplayInputs:
 def state_array(log: Log, path: str | Path, topic: str = "/controller/state") -> np.ndarray:
     """The channel's messages as a structured array (this schema's layout or an older one)."""
     ch = log._channels[topic]
+    if not ch.times:
+        raise ReplayError(f"{path} has no {topic} messages", "record it again")
     layout = log.fixed_layout(ch)
     if layout is None:
         raise ReplayError(
@@ -135,8 +137,8 @@ def build_controller(
         gait_over = {k: v for k, v in overrides.items() if k in names}
         overrides = {k: v for k, v in overrides.items() if k not in names}
     base: dict[str, float | str] = {k: v for k, v in inputs.params.items() if k in known}
-    if inputs.params:  # parameters added after the log was recorded: as the code was then
-        legacy = type(probe.params).legacy
+    if inputs.params and ref == inputs.controller_ref:  # parameters added after the log
+        legacy = type(probe.params).legacy  # was recorded: as the code then ran
         base.update({k: v for k, v in legacy.items() if k in known and k not in inputs.params})
     base.update(overrides)
     ctl = make_controller(ref, inputs.model, base)
@@ -420,7 +422,10 @@ def replay(
     }
     if phase is not None and role is not None:  # the gait's decisions belong to the comparison
         logged = state_array(inputs.log, inputs.log.path)
-        same = bool(np.array_equal(phase, logged["phase"]) and np.array_equal(role, logged["role"]))
+        has_role = "role" in (logged.dtype.names or ())
+        same = has_role and bool(
+            np.array_equal(phase, logged["phase"]) and np.array_equal(role, logged["role"])
+        )
         report["phases_and_roles_identical"] = same
         report["identical"] = bool(report["identical"] and same)
     return ReplayResult(mode, ctl, values, e_zsum, z_ref, report, inputs, phase, role)

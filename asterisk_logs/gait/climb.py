@@ -153,6 +153,7 @@ class ClimbGait(LegTransfer):
         self._tries = 0
         self._strikes = 0
         self._catch_side = 1.0
+        self._catch_base = 0.0
         self._shift = 1.0
         self._retract = False
         self.stop_reason = None

@@ -52,6 +52,7 @@ class TransferPlanning:
     _tries: int
     _strikes: int
     _catch_side: float
+    _catch_base: float
     _shift: float
     _retract: bool
     _swing_step: float

@@ -54,6 +54,7 @@ class LegTransfer(TransferPlanning):
             self._quiet = 0
             self._strikes = 0
             self._catch_side = 1.0
+            self._catch_base = 0.0
         elif role == _UNLOAD:
             self._unload_tick(leg, feet, err)
         elif role == _UNHOOK:
@@ -76,6 +77,7 @@ class LegTransfer(TransferPlanning):
             self._fault(what)
             return
         self._strikes += 1
+        self._sub_tick = 0  # the replan's wait for a reachable rung starts now
         self.events.append(f"gait: {what}: stops and plans again from there")
         i = 3 * leg
         self._set_foot(leg, (feet[i], feet[i + 2]))
@@ -112,9 +114,10 @@ class LegTransfer(TransferPlanning):
         U's channel, where an unloaded hook lets it drift, where the other hooks put it. The
         command is trimmed across the U so that the measured hook centre stays in line with
         the rung (the leg's own weight sags the foot as it reaches out). A hook whose error
-        reaches ``caught_error`` rubs a prong on the rung: it moves back in and leaves again
-        ``hook_play`` to the side its error across the U points to (where the rung holds it),
-        then to the other.
+        reaches ``caught_error`` is held by a prong's tip: it moves back in and leaves again
+        with the U shifted across by 1, then 2 ``hook_play`` towards the side its error across
+        the U pointed to at the first catch (where the rung holds it), then by 1 and 2 to the
+        other side (:data:`~asterisk_logs.gait.params._UNHOOK_SHIFTS`).
         """
         g = self.gait
         i = 3 * leg
@@ -141,7 +144,7 @@ class LegTransfer(TransferPlanning):
                 if self._unhook_try == 0:
                     # The rung holds the hook back from the side it lies on: the error across
                     # the U points to it, and the next try leaves with the U shifted that way.
-                    across = e[i] * -sz + e[i + 2] * sx
+                    across = e[i] * -sz + e[i + 2] * sx - self._catch_base
                     self._catch_side = 1.0 if across >= 0 else -1.0
                 side = "the other side" if _UNHOOK_SHIFTS[self._unhook_try + 1] < 0 else "aside"
                 self.events.append(f"gait: leg {leg} caught on its rung: backs in, tries {side}")
@@ -170,6 +173,9 @@ class LegTransfer(TransferPlanning):
         i = 3 * leg
         sx, sz = support[2 * leg], support[2 * leg + 1]
         if self._unhook_try == 0:
+            # The error across the U while the hook rests (the leg's own sag): a catch is
+            # read against it.
+            self._catch_base = e[i] * -sz + e[i + 2] * sx
             est = self._ladder(feet, e, support, leg).at(self._rung[leg], feet[i + 1])
             along = (est[0] - feet[i]) * sx + (est[1] - feet[i + 2]) * sz
             along = min(max(along, -_CHANNEL_M), g.hook_play)  # inside the U

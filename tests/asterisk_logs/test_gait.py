@@ -165,9 +165,10 @@ def test_a_struck_swing_stops_at_the_foot_and_plans_again(model: RobotModel) -> 
     gait = _swinging_leg_struck(model, 0)
     assert gait.stop_reason is None
     assert any("leg 1 struck something while swinging" in e for e in gait.drain_events())
-    foot = gait._tk.feet(gait.state.q_cmd.ravel().tolist())
+    measured = gait._tk.feet(lift_postures(model, 2).q[0].ravel().tolist())
     assert gait._replan and gait._path == [] and gait._strikes == 1
-    assert gait.state.p_d[1, 0] == pytest.approx(foot[3], abs=1e-6)  # no longer pushing
+    assert gait.state.p_d[1, 0] == pytest.approx(measured[3], abs=1e-9)  # no longer pushing
+    assert gait.state.p_d[1, 2] == pytest.approx(measured[5], abs=1e-9)
 
 
 def test_the_third_strike_of_a_swing_stops_the_gait(model: RobotModel) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import textwrap
 from pathlib import Path
@@ -157,7 +158,7 @@ def test_a_log_from_before_a_parameter_existed_replays_as_recorded(
 ) -> None:
     """A previous-method log without ``balance_load`` ran the printed eq. (11) term: replay
     rebuilds it with the legacy value; a log that has the parameter keeps its own."""
-    inputs = load_inputs(lift_log.path)
+    inputs = dataclasses.replace(load_inputs(lift_log.path), controller_ref="previous")
     inputs.params.update({"K1": 0.1, "balance_load": 1.0})
     ctl = build_controller(inputs, "previous", {})
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
@@ -165,6 +166,9 @@ def test_a_log_from_before_a_parameter_existed_replays_as_recorded(
     ctl = build_controller(inputs, "previous", {})
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 0.0
     ctl = build_controller(inputs, "previous", {"balance_load": "1"})
+    assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
+    # A log of another controller replayed through this one gets today's default.
+    ctl = build_controller(load_inputs(lift_log.path), "previous", {})
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
 
 
