@@ -25,14 +25,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-import mujoco
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from asterisk_logs import default_model
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.loop import run
 from asterisk_logs.scenarios import prepare
+from benchmarks._physics import bare_physics_s
 from sim.backend import SimBackend
 from sim.experiment import SETTLE_S, simulate
 from sim.mjcf import scene_for
@@ -68,13 +67,7 @@ def measure(controller: str, rungs: int, repeats: int) -> dict[str, Any]:
     def replayed() -> float:
         b = SimBackend(scene)
         b.settle(SETTLE_S)
-        m, d = b.model, b.data
-        t0 = time.perf_counter()
-        for goal in goals:
-            d.ctrl[:] = goal
-            for _ in range(scene.substeps):
-                mujoco.mj_step(m, d)
-        return time.perf_counter() - t0
+        return bare_physics_s(b, goals, scene.substeps)
 
     def full() -> float:
         scenario, runner = make()

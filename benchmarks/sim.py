@@ -35,6 +35,7 @@ from asterisk_logs import default_model
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.loop import run
 from asterisk_logs.scenarios import make_scenario
+from benchmarks._physics import bare_physics_s
 from sim.backend import SimBackend
 from sim.experiment import simulate
 from sim.mjcf import Scene
@@ -109,13 +110,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def replayed() -> float:
         b = SimBackend(scene)
-        m, d = b.model, b.data
-        t0 = time.perf_counter()
-        for goal in goals:
-            d.ctrl[:] = goal
-            for _ in range(scene.substeps):
-                mujoco.mj_step(m, d)
-        return time.perf_counter() - t0
+        return bare_physics_s(b, goals, scene.substeps)
 
     def full() -> float:
         ctl = make_controller("proposed", model)

@@ -31,7 +31,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
     scan = src._scan
     ctl = result.controller
     k = kinematics(inputs.model)
-    raw = state_array(src, src.path)
+    raw = state_array(src)
     phases, held = raw["phase"], raw["held"]
     if result.phase is not None:  # a gait: its own phases and roles of the replay
         phases = result.phase

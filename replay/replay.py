@@ -82,7 +82,7 @@ def load_inputs(path: str | Path) -> ReplayInputs:
         raise ReplayError(f"{path} has no geometry.toml attachment", "record it again") from err
     meta = log.metadata.get("controller", {})
     params = {p["name"]: float(p["value"]) for p in json.loads(meta.get("params", "[]"))}
-    state = state_array(log, path)
+    state = state_array(log)
     joints = log.frame("/joint_states")
     times = np.asarray(log._channels["/controller/state"].times, dtype=np.int64)
     js_times = joints.index.to_numpy()
@@ -107,15 +107,15 @@ def load_inputs(path: str | Path) -> ReplayInputs:
     )
 
 
-def state_array(log: Log, path: str | Path, topic: str = "/controller/state") -> np.ndarray:
+def state_array(log: Log, topic: str = "/controller/state") -> np.ndarray:
     """The channel's messages as a structured array (this schema's layout or an older one)."""
     ch = log._channels[topic]
     if not ch.times:
-        raise ReplayError(f"{path} has no {topic} messages", "record it again")
+        raise ReplayError(f"{log.path} has no {topic} messages", "record it again")
     layout = log.fixed_layout(ch)
     if layout is None:
         raise ReplayError(
-            f"{path}: the {topic} messages are not the asterisk-logs layout",
+            f"{log.path}: the {topic} messages are not the asterisk-logs layout",
             "replay reads logs written by asterisk record (schema 1.0 or 1.1)",
         )
     return np.frombuffer(log._scan.payload_bytes(ch), dtype=layout.dtype)
@@ -421,7 +421,7 @@ def replay(
         "overrides": dict(overrides or {}),
     }
     if phase is not None and role is not None:  # the gait's decisions belong to the comparison
-        logged = state_array(inputs.log, inputs.log.path)
+        logged = state_array(inputs.log)
         has_role = "role" in (logged.dtype.names or ())
         same = has_role and bool(
             np.array_equal(phase, logged["phase"]) and np.array_equal(role, logged["role"])

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -17,15 +15,7 @@ from asterisk_logs.dynamixel.backend import BusError, DynamixelBackend, Dynamixe
 from asterisk_logs.geometry import RobotModel
 from sim.emulator import BusEmulator, Faults
 
-
-@pytest.fixture(autouse=True)
-def short_timeouts(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    monkeypatch.setattr(port_handler, "LATENCY_TIMER", 6)
-    # The SDK busy-polls holding the GIL; the in-process emulator thread must get it quickly.
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(0.0002)
-    yield
-    sys.setswitchinterval(interval)
+pytestmark = pytest.mark.usefixtures("short_bus_timeouts")
 
 
 def test_counts_and_angles() -> None:

@@ -3,13 +3,10 @@ plus /bus/stats; replay and view work on it; a dying servo ends in a safe stop."
 
 from __future__ import annotations
 
-import sys
 import threading
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from dynamixel_sdk import port_handler
 
 from asterisk_logs.cli import main
 from asterisk_logs.controllers import make_controller
@@ -22,15 +19,7 @@ from asterisk_logs.scenarios import hold
 from recorder.hardware import record_dynamixel
 from sim.emulator import BusEmulator
 
-
-@pytest.fixture(autouse=True)
-def short_timeouts(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    monkeypatch.setattr(port_handler, "LATENCY_TIMER", 6)
-    # The SDK busy-polls holding the GIL; the in-process emulator thread must get it quickly.
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(0.0002)
-    yield
-    sys.setswitchinterval(interval)
+pytestmark = pytest.mark.usefixtures("short_bus_timeouts")
 
 
 def test_record_on_the_bus_gives_the_simulation_schema_plus_bus_stats(

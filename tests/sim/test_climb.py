@@ -21,9 +21,11 @@ def _climb(
     spacing_m: float = 0.3,
     *,
     realistic: bool = False,
+    overrides: dict[str, str] | None = None,
 ) -> SimRun:
     m = model.with_ladder(rung_spacing_m=spacing_m)
-    scenario, runner = prepare("climb", make_controller(controller, m), spacing_m, rungs=rungs)
+    ctl = make_controller(controller, m, overrides or {})
+    scenario, runner = prepare("climb", ctl, spacing_m, rungs=rungs)
     return simulate(m, runner, scenario, realistic=realistic)
 
 
@@ -76,10 +78,7 @@ def test_the_printed_eq11_saturates_the_mid_lower_leg(model: RobotModel) -> None
     """The previous method with eq. (11)'s printed tracking-error term (balance_load = 0)
     leaves leg 3 carrying the robot after each lift: the gait still climbs, but leg 3's J3
     is at stall torque for more than 10 % of the climb (docs/simulation.md)."""
-    m = model.with_ladder(rung_spacing_m=0.3)
-    ctl = make_controller("previous", m, {"balance_load": "0"})
-    scenario, runner = prepare("climb", ctl, 0.3, rungs=3)
-    s = simulate(m, runner, scenario).summary
+    s = _climb(model, "previous", 3, overrides={"balance_load": "0"}).summary
     _criteria(s, 3, 0.3)
     assert s["saturated_servo_max_fraction"] > 0.10
 

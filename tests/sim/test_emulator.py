@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Iterator
 
@@ -14,17 +13,7 @@ from dynamixel_sdk import port_handler
 from asterisk_logs.dynamixel import table as dt
 from sim.emulator import BusEmulator, Faults, checksum, parse_faults
 
-
-@pytest.fixture(autouse=True)
-def short_timeouts(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    """The SDK waits 2 x LATENCY_TIMER + 2 ms for a reply; 16 is for USB adapters: 6 gives a
-    14 ms timeout, ample for a pty on a loaded machine and still short of a 40 ms late reply."""
-    monkeypatch.setattr(port_handler, "LATENCY_TIMER", 6)
-    # The SDK busy-polls holding the GIL; the in-process emulator thread must get it quickly.
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(0.0002)
-    yield
-    sys.setswitchinterval(interval)
+pytestmark = pytest.mark.usefixtures("short_bus_timeouts")
 
 
 def _open(bus: BusEmulator) -> tuple[sdk.PortHandler, sdk.Protocol1PacketHandler]:
