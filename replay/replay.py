@@ -161,7 +161,10 @@ def climb_gait(
         )
     logged = {d["name"]: str(d["value"]) for d in json.loads(gait_meta.get("params", "[]"))}
     known = {d["name"] for d in GaitParams().describe()}
-    params = GaitParams().with_overrides({k: v for k, v in logged.items() if k in known})
+    given: dict[str, float | str] = {k: v for k, v in logged.items() if k in known}
+    if logged:  # parameters added after the log was recorded: as the code then ran
+        given = {**{k: v for k, v in GaitParams.legacy.items() if k not in logged}, **given}
+    params = GaitParams().with_overrides(given)
     return ClimbGait(controller, params.with_overrides(overrides))
 
 

@@ -83,6 +83,18 @@ class ProposedParams(ControllerParams):
         "as printed",
     )
 
+    x_limit: float = param(
+        1.0,
+        "1",
+        "ours, reading r as the paper defines it (the maximum permissible foot error): 1 = eq. "
+        "(8) moves a command no farther than r from its foot (an error already beyond r does not "
+        "grow); a foot the rung holds off d would otherwise wind its command up without bound "
+        "(leg 3 at the end of a 340 mm lift: 100 mm, its servos at stall); 0 = eq. (8) as printed",
+    )
+
+    #: Logs recorded before ``x_limit`` existed ran eq. (8) as printed.
+    legacy: ClassVar[dict[str, float]] = {"x_limit": 0.0}
+
     def __post_init__(self) -> None:
         super().__post_init__()
         if not self.b1 > self.b2:
@@ -91,6 +103,8 @@ class ProposedParams(ControllerParams):
             raise ParameterError(f"r = {self.r} m", "give r > 0 (paper: 0.020 m)")
         if self.x_fallback not in (0.0, 1.0):
             raise ParameterError(f"x_fallback = {self.x_fallback}", "give 1 (on) or 0 (off)")
+        if self.x_limit not in (0.0, 1.0):
+            raise ParameterError(f"x_limit = {self.x_limit}", "give 1 (on) or 0 (off)")
 
 
 class _Constants:
@@ -108,6 +122,7 @@ class _Constants:
         "b_span",
         "body_distance",
         "one",
+        "r",
         "r_sq",
         "source",
         "zero",
@@ -120,6 +135,7 @@ class _Constants:
         self.K3x, self.K3z = _c(p.K3x), _c(p.K3z)
         self.b2 = _c(p.b2)
         self.b_span = _c(p.b1 - p.b2)
+        self.r = _c(p.r)
         self.r_sq = _c(p.r * p.r)
         self.zero = _c(0.0)
         self.one = _c(1.0)
@@ -232,12 +248,17 @@ class ForceDistributionController(FootSpaceController):
         return np.where(support, eq6, eq7)
 
     def x_command(self, m: Measurement, s_x: FloatArray, p_ave_x: FloatArray) -> FloatArray:
-        """Eq. (8) for legs with s_x = 1, eq. (9) for the others."""
+        """Eq. (8) for legs with s_x = 1 (limited to an error of r: ``x_limit``), eq. (9) for
+        the others."""
         c = self._constants()
         # eq8 = p_dx + K1x (d - p_x)
         eq8 = np.subtract(c.body_distance, m.p_x)
         eq8 *= c.K1x
         eq8 += m.p_dx
+        if self.p.x_limit:
+            # |eq8 - p_x| <= max(r, |e_x|): the error grows no farther than r.
+            bound = np.maximum(np.abs(m.e_x), c.r)
+            eq8 = m.p_x + np.clip(eq8 - m.p_x, -bound, bound)
         # eq9 = p_dx + K2x (0 - e_x) + K3x (p_ave_x - p_x)
         eq9 = np.subtract(c.zero, m.e_x)
         eq9 *= c.K2x
@@ -320,6 +341,7 @@ class ForceDistributionController(FootSpaceController):
         # Every supporting leg at its error limit (total = 0): equal shares, as z_command.
         equal = 1.0 / max(sum(sz > 0.0 for sz in s_z), 1) if total <= 0 else 0.0
         d = self.body_distance_m
+        limit, r = p.x_limit, p.r
         p_dx: list[float] = []
         p_dz: list[float] = []
         for sx, sz, fm, ex, ez, px, pz, pdx, pdz, g in zip(
@@ -333,7 +355,14 @@ class ForceDistributionController(FootSpaceController):
                 p_dz.append(((0.0 - ez) * k2z + base) + (ave_z[g] - pz) * k3z)
             # Eqs. (8)/(9) (x_command).
             if sx > 0.0:
-                p_dx.append((d - px) * k1x + pdx)
+                new = (d - px) * k1x + pdx
+                if limit:  # as x_command: np.clip(new - px, -bound, bound) + px
+                    ex_abs = -ex if ex < 0.0 else ex
+                    bound = ex_abs if ex_abs > r else r
+                    dev = new - px
+                    dev = -bound if dev < -bound else (bound if dev > bound else dev)
+                    new = px + dev
+                p_dx.append(new)
             else:
                 p_dx.append(((0.0 - ex) * k2x + pdx) + (ave_x[g] - px) * k3x)
         return TickUpdate(

@@ -133,6 +133,9 @@ class ClimbGait(LegTransfer):
         self._role = [_STANCE] * N_LEGS
         self._rung = [0 if u else -1 for u in self._upper]  # relative to this cycle's top rung
         self._pair_at = 0
+        self._seating: dict[int, list[float]] = {}
+        self._reseat: list[int] = []
+        self._slack = [0.0] * N_LEGS
         self._path: list[tuple[float, float]] = []
         self._sub_tick = 0
         self._quiet = 0
@@ -193,8 +196,8 @@ class ClimbGait(LegTransfer):
         e = [a - b for a, b in zip(self._p_d, feet, strict=True)]
         if self._phase in (1, 2, 3) and self.stop_reason is None:
             self._transfer_tick(feet, support, e)
-        elif self._phase == _HOLD and self._phase_tick + 1 >= self.gait.hold_ticks:
-            self._enter(1)
+        elif self._phase == _HOLD:
+            self._seat_tick(feet, support, e)
         self._regulate(feet, support, e)
         target = list(self._p_d)
         q_cmd, reachable = self._tk.inverse(target, q_flat[0::3])
@@ -235,22 +238,72 @@ class ClimbGait(LegTransfer):
         if _UNHOOK in self._role or _APPROACH in self._role:
             return
         g = self.gait
+        limit = g.free_travel
         ladder = self._ladder(feet, e, support, -1)
         sag = ladder.at(0, 0.0)[1] - self._hold_height()
         dz = -g.hold_gain_z * sag
         d = self.model.ladder.body_distance_m
         for leg in range(N_LEGS):
-            if self._role[leg] != _STANCE:
+            if self._role[leg] != _STANCE or leg in self._seating:
                 continue
             i = 3 * leg
             s_dx, s_dz = support[2 * leg], support[2 * leg + 1]
+            # A foot that carries no load moves nothing but its hook: it may take up the U's
+            # play, then it stops (farther, it would drag its hook off the rung).
+            if math.hypot(e[i], e[i + 2]) > g.release_error:
+                self._slack[leg] = 0.0
+            free = self._slack[leg] < limit
             # A foot moved towards the base of its U presses the rung and moves the body; moved
             # the other way, or along the U, it would only slide its hook on the rung.
-            if abs(s_dz) >= 0.5 and dz * s_dz < 0 and abs(e[i + 2]) < g.hold_error_limit:
+            if abs(s_dz) >= 0.5 and dz * s_dz < 0 and abs(e[i + 2]) < g.hold_error_limit and free:
                 self._p_d[i + 2] += dz
-            push = d - feet[i]
-            if abs(s_dx) >= 0.5 and push * s_dx < 0 and abs(e[i]) < g.hold_error_limit:
-                self._p_d[i] += g.hold_gain_x * push
+                self._slack[leg] += abs(dz)
+            push = g.hold_gain_x * (d - feet[i])
+            if abs(s_dx) >= 0.5 and push * s_dx < 0 and abs(e[i]) < g.hold_error_limit and free:
+                self._p_d[i] += push
+                self._slack[leg] += abs(push)
+
+    def _seat_tick(self, feet: Flat, support: Flat, e: Flat) -> None:
+        """Phase 1: every hook that carries no load presses onto the base of its U.
+
+        After a lift some hooks hang loose in their U's play (the previous method keeps legs 0,
+        2, 4 from pressing, IV-E.1; the proposed method those it relieves). Each moves its foot
+        against its supporting direction at the approach speed until the error against that
+        direction rises by ``seat_error`` (the U's base met the rung) or it has moved
+        ``seat_travel``. Pressed, the hook holds again and pins its rung along the U too (the
+        ladder estimate of the next rungs). The phase lasts ``hold_ticks``, or until the
+        presses are done.
+        """
+        g = self.gait
+        if self._phase_tick == -1 and g.seat_travel > 0:  # the first sample of the phase
+            for leg in range(N_LEGS):
+                i = 3 * leg
+                if self._role[leg] == _STANCE and math.hypot(e[i], e[i + 2]) < g.release_error:
+                    sx, sz = support[2 * leg], support[2 * leg + 1]
+                    self._seating[leg] = [sx, sz, -(e[i] * sx + e[i + 2] * sz), 0.0]
+        for leg, (sx, sz, base, moved) in list(self._seating.items()):
+            i = 3 * leg
+            against = -(e[i] * sx + e[i + 2] * sz)
+            if against - base > g.seat_error:
+                self.events.append(f"gait: leg {leg} pressed onto its rung ({moved * 1e3:.1f} mm)")
+                del self._seating[leg]
+            elif moved >= g.seat_travel:
+                self.events.append(
+                    f"gait: leg {leg} met no rung within {moved * 1e3:.0f} mm: hooks it again"
+                )
+                del self._seating[leg]
+                self._reseat.append(leg)
+            else:
+                step = self._approach_step
+                self._p_d[i] -= step * sx
+                self._p_d[i + 2] -= step * sz
+                self._seating[leg][3] = moved + step
+        if self._seating:
+            return
+        if self._reseat and self.stop_reason is None:
+            self._move_leg(self._reseat[0], feet, support, e)
+        elif self._phase_tick + 1 >= g.hold_ticks:
+            self._enter(1)
 
     def _hold_height(self) -> float:
         """Height of the cycle's rung to hold: the middle of the window, or, while an upper leg

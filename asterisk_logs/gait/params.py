@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from asterisk_logs.controllers.base import ControllerParams, param
 from asterisk_logs.errors import ParameterError
@@ -124,6 +125,25 @@ class GaitParams(ControllerParams):
         OURS + ": after the lift, the body settles onto the transfer height (<= 0.5 mm/sample)",
     )
     timeout_ticks: float = param(400, "samples", OURS + ": longest unload or approach")
+    free_travel: float = param(
+        0.005,
+        "m",
+        OURS + ": farthest the hold law moves a foot that carries no load (E < release_error): "
+        "it takes up the U's play (2 hook_play), no more; farther the hook would leave its rung",
+    )
+    seat_travel: float = param(
+        0.012,
+        "m",
+        OURS + ": in phase 1 an unloaded hook presses onto its U's base, this far at most (the "
+        "rung may lie anywhere from the U's mouth, 8 mm out, to its base, 2.5 mm in); 0: no "
+        "presses",
+    )
+
+    #: Logs recorded before these parameters existed ran without them.
+    legacy: ClassVar[dict[str, float]] = {
+        "free_travel": 1.0,
+        "seat_travel": 0.0,
+    }
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -133,6 +153,11 @@ class GaitParams(ControllerParams):
             raise ParameterError(
                 f"min_clearance {self.min_clearance} m, clearance {self.clearance} m",
                 "give 0 < min_clearance <= clearance",
+            )
+        if self.seat_travel < 0 or self.free_travel <= 0:
+            raise ParameterError(
+                f"seat_travel {self.seat_travel} m, free_travel {self.free_travel} m",
+                "give seat_travel >= 0 and free_travel > 0",
             )
         for name in ("swing_speed", "approach_speed", "side_clearance", "seat_error"):
             if getattr(self, name) <= 0:

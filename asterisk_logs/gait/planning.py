@@ -32,6 +32,7 @@ class TransferPlanning:
     _role: list[int]
     _rung: list[int]
     _pair_at: int
+    _reseat: list[int]
     _path: list[Point]
     _sub_tick: int
     _quiet: int
@@ -126,9 +127,14 @@ class TransferPlanning:
             seated.append((*foot, sx, sz, play if on_base else -play, 1.0 if on_base else 0.01))
         return locate_ladder(seated, self.model.ladder.rung_spacing_m)
 
+    def _rungs_up(self, leg: int) -> int:
+        """Rungs the moving leg goes up: 1 in a transfer, 0 when it hooks its rung again."""
+        return 0 if self._reseat and self._reseat[0] == leg else 1
+
     def _target(self, leg: int, feet: Flat, e: Flat, support: Flat) -> tuple[float, float]:
-        """(x, z) of the hook centre seated on the leg's next rung, at the leg's y."""
-        return self._ladder(feet, e, support, leg).at(self._rung[leg] + 1, feet[3 * leg + 1])
+        """(x, z) of the hook centre seated on the rung the leg goes to, at the leg's y."""
+        rung = self._rung[leg] + self._rungs_up(leg)
+        return self._ladder(feet, e, support, leg).at(rung, feet[3 * leg + 1])
 
     def _posture_support(self, leg: int, point: tuple[float, float]) -> tuple[float, float]:
         """Supporting direction (x, z) of the leg with its foot at ``point``."""
@@ -200,6 +206,6 @@ class TransferPlanning:
         self._shift = 1.0
         self._press = 0
         self._retract = False
-        self._rung[leg] += 1
+        self._rung[leg] += self._rungs_up(leg)
         self._role[leg] = _APPROACH
         self._sub_tick = 0

@@ -42,7 +42,10 @@ class LegTransfer(TransferPlanning):
         if self._pair_at >= len(pair):
             self._enter(_LIFT if self._phase == 3 else self._phase + 1)
             return
-        leg = pair[self._pair_at]
+        self._move_leg(pair[self._pair_at], feet, support, e)
+
+    def _move_leg(self, leg: int, feet: Flat, support: Flat, e: Flat) -> None:
+        """One sample of the leg's move (to its next rung, or back onto its own: _reseat)."""
         role = self._role[leg]
         g = self.gait
         i = 3 * leg
@@ -221,6 +224,7 @@ class LegTransfer(TransferPlanning):
             self._follow(leg)
             self._sub_tick = 0
             return
+        feet_x, feet_z = self._p_d[i] - e[i], self._p_d[i + 2] - e[i + 2]  # the measured foot
         against = -(e[i] * ax + e[i + 2] * az)  # the rung holds the hook back along -s_t
         across = e[i] * tx + e[i + 2] * tz
         if self._sub_tick <= _SETTLE_TICKS:  # the move's lag dies out, then the baselines
@@ -256,9 +260,14 @@ class LegTransfer(TransferPlanning):
             )
             self._role[leg] = _STANCE
             self._press = 0
-            self._pair_at += 1
-            # It holds the goals of its last command (pressed onto the rung).
+            # It holds the goals of its last command (pressed onto the rung); a hook put back
+            # on its own rung rests where it is, as it was (not pressing: no internal force).
             self._p_d[i : i + 3] = self._tk.foot(leg, self._q_cmd)
+            if self._reseat and self._reseat[0] == leg:
+                self._reseat.pop(0)
+                self._p_d[i], self._p_d[i + 2] = feet_x, feet_z
+            else:
+                self._pair_at += 1
             return
         s_next = self._s - self._approach_step
         point = self._hook_point(leg, self._aim, s_next)

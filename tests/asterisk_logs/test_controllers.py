@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import textwrap
 from pathlib import Path
 
@@ -202,6 +203,29 @@ def test_non_supporting_legs_follow_eq7_and_eq9() -> None:
     for leg in (0, 2, 3, 5):  # s_x = 1: eq. (8) towards d
         expect = m.p_dx[leg] + 0.1 * (0.1 - m.p_x[leg])
         assert p_dx[leg] == pytest.approx(expect, abs=1e-15)
+
+
+@pytest.mark.parametrize("x_limit", [1.0, 0.0])
+def test_eq8_moves_a_command_no_farther_than_r_from_its_foot(x_limit: float) -> None:
+    """x_limit (r read as the paper's maximum permissible foot error): a foot the rung holds
+    30 mm short of d no longer winds its command up; an error already past r does not grow.
+    0: eq. (8) as printed."""
+    ctl = ForceDistributionController(MODEL, ProposedParams(x_limit=x_limit))
+    m = _measurement(np.random.default_rng(5))
+    p_x = np.full(6, 0.07)  # 30 mm short of d = 100 mm: eq. (8) adds 3 mm per sample
+    e_x = np.array([0.019, 0.025, -0.030, 0.0, 0.005, -0.001])
+    m = dataclasses.replace(m, p_x=p_x, e_x=e_x, p_dx=p_x + e_x)
+    p_dx = ctl.x_command(m, np.ones(6), np.zeros(6))
+    printed = m.p_dx + 0.1 * (0.1 - p_x)
+    if x_limit:
+        bound = np.maximum(np.abs(e_x), 0.020)
+        np.testing.assert_allclose(p_dx - p_x, np.clip(printed - p_x, -bound, bound), atol=1e-15)
+        assert p_dx[0] - p_x[0] == pytest.approx(0.020) and p_dx[1] - p_x[1] == pytest.approx(0.025)
+        assert p_dx[2] == pytest.approx(printed[2])  # back towards the foot: eq. (8) as is
+    else:
+        np.testing.assert_array_equal(p_dx, printed)
+    with pytest.raises(ParameterError, match="x_limit"):
+        ProposedParams(x_limit=0.5)
 
 
 def test_proposed_supporting_legs_at_the_start_of_the_lift() -> None:

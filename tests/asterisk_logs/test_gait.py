@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -194,3 +195,78 @@ def test_a_caught_unhook_tries_the_side_its_error_points_to(model: RobotModel, s
     gait.step(q0)
     assert gait.stop_reason is None and gait._backing and gait._catch_side == side
     assert any("leg 1 caught on its rung: backs in, tries aside" in e for e in gait.events)
+
+
+def _holding(model: RobotModel, **gait: float) -> ClimbGait:
+    """A gait at the first sample of phase 1 after a lift, every hook unloaded (E = 0)."""
+    g = ClimbGait(make_controller("proposed", model), GaitParams().with_overrides(gait))
+    q1 = lift_postures(model, 2).q[1]
+    g.reset(q1)
+    g.step(q1)  # the first record
+    g._enter(PHASES.index("hold"))
+    return g
+
+
+def test_phase_1_presses_each_unloaded_hook_onto_its_base(model: RobotModel) -> None:
+    """Each foot moves against its supporting direction until the error along it rises by
+    seat_error (the rung holds it: here the measured posture stays put), then holds."""
+    g = _holding(model)
+    q1 = lift_postures(model, 2).q[1]
+    feet, support = g._tk.forward(q1.ravel().tolist())
+    pressed: list[str] = []
+    for _ in range(20):
+        g.step(q1)
+        pressed += [e for e in g.drain_events() if "pressed onto its rung" in e]
+        if pressed:
+            break
+    assert len(pressed) == 6 and not g._reseat and not g._seating
+    for leg in range(6):
+        i = 3 * leg
+        sx, sz = support[2 * leg], support[2 * leg + 1]
+        moved = (g._p_d[i] - feet[i], g._p_d[i + 2] - feet[i + 2])
+        along = -(moved[0] * sx + moved[1] * sz)  # towards the U's base
+        assert g.gait.seat_error < along < g.gait.seat_error + 0.002
+        assert abs(moved[0] * -sz + moved[1] * sx) < 1e-4  # not across (the height law: 0.02 mm)
+
+
+def test_a_hook_that_meets_no_rung_is_hooked_again(model: RobotModel) -> None:
+    """Feet that follow their commands met nothing within seat_travel: the legs go back onto
+    their own rungs one at a time (unload first), the rung count unchanged."""
+    g = _holding(model)
+    rungs = list(g._rung)
+    for _ in range(40):
+        if g._reseat:
+            break
+        g.step(g.state.q_cmd)  # the feet follow: no rung
+    events = g.drain_events()
+    assert (
+        sum(bool(re.search(r"met no rung within 1[23] mm: hooks it again", e)) for e in events) == 6
+    )
+    assert g._reseat == [0, 1, 2, 3, 4, 5]
+    g.step(g.state.q_cmd)
+    assert g._role[0] == ROLES.index("unload") and g._rungs_up(0) == 0 and g._rungs_up(1) == 1
+    assert g._rung == rungs and PHASES[g.phase] == "hold"
+    quiet = _holding(model, seat_travel=0.0)  # no presses: straight on to phase 2
+    for _ in range(40):
+        quiet.step(quiet.state.q_cmd)
+    assert PHASES[quiet.phase] == "left" and not any("rung" in e for e in quiet.events[:1])
+
+
+@pytest.mark.parametrize("free_travel", [0.005, 1.0])
+def test_the_hold_law_moves_an_unloaded_foot_only_through_its_play(
+    model: RobotModel, free_travel: float
+) -> None:
+    """A foot without load moves only its hook: the height law stops it after free_travel
+    (1 m: no limit, the old behaviour, which walked a loose hook 65 mm off its rung)."""
+    g = _holding(model, free_travel=free_travel, seat_travel=0.0)
+    q1 = lift_postures(model, 2).q[1].ravel().tolist()
+    feet, support = g._tk.forward(q1)
+    feet = [f + 0.010 if k % 3 == 2 else f for k, f in enumerate(feet)]  # rungs 10 mm high
+    g._p_d = list(feet)
+    for _ in range(200):
+        g._regulate(feet, support, [0.0] * 18)
+    moved = max(abs(a - b) for a, b in zip(g._p_d, feet, strict=True))
+    if free_travel < 1.0:
+        assert free_travel <= moved < free_travel + 0.001
+    else:
+        assert moved > 0.050

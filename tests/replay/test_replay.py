@@ -12,12 +12,14 @@ import pandas as pd
 import pytest
 
 from asterisk_logs.cli import main
-from asterisk_logs.controllers import PreviousParams
+from asterisk_logs.controllers import PreviousParams, make_controller
+from asterisk_logs.gait.climb import ClimbGait
+from asterisk_logs.geometry import default_model
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import open_log
 from recorder.record import RecordResult
 from recorder.writer import LogWriter
-from replay.replay import ReplayError, build_controller, load_inputs, replay
+from replay.replay import ReplayError, build_controller, climb_gait, load_inputs, replay
 
 
 def test_free_replay_of_the_unmodified_controller_is_bit_identical(lift_log: RecordResult) -> None:
@@ -170,6 +172,29 @@ def test_a_log_from_before_a_parameter_existed_replays_as_recorded(
     # A log of another controller replayed through this one gets today's default.
     ctl = build_controller(load_inputs(lift_log.path), "previous", {})
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
+
+
+def test_gait_parameters_added_later_replay_as_the_log_ran() -> None:
+    """A climb logged before free_travel and seat_travel existed ran without them: its gait
+    is rebuilt with the legacy values; a log that has them, and the user, set their own."""
+    logged = [{"name": "rungs", "value": 2}, {"name": "swing_speed", "value": 0.15}]
+    gait = climb_gait(
+        make_controller("proposed", default_model()), {"params": json.dumps(logged)}, {}
+    )
+    assert isinstance(gait, ClimbGait)
+    assert gait.gait.seat_travel == 0.0 and gait.gait.free_travel == 1.0 and gait.gait.rungs == 2
+    logged.append({"name": "seat_travel", "value": 0.01})
+    gait = climb_gait(
+        make_controller("proposed", default_model()), {"params": json.dumps(logged)}, {}
+    )
+    assert isinstance(gait, ClimbGait) and gait.gait.seat_travel == 0.01
+    assert gait.gait.free_travel == 1.0
+    gait = climb_gait(
+        make_controller("proposed", default_model()),
+        {"params": json.dumps(logged)},
+        {"free_travel": "0.004"},
+    )
+    assert isinstance(gait, ClimbGait) and gait.gait.free_travel == 0.004
 
 
 def _as_schema_1_0(src: Path, out: Path, cut: int = 6) -> Path:
