@@ -7,7 +7,8 @@ repeats the cycle until ``rungs`` lifts are done. Per cycle, from the posture at
 lift (the upper legs 5, 0, 1 on the rung at the body centre, the lower legs 2, 3, 4 one spacing
 below):
 
-1. ``hold``: every leg holds its command (the servos' compliance carries the robot);
+1. ``hold``: every leg holds its command (the servos' compliance carries the robot); hooks
+   that carry no load press onto their U's base, and those that meet no rung hook it again;
 2. ``left``: legs 1 then 2 move to the next rungs (1 to the rung above, 2 to the rung at the
    body centre that 1 has just left); 3. ``mid``: legs 0 then 3; 4. ``right``: legs 5 then 4;
 5. ``lift``: the wrapped controller runs (IV-C) and raises the body one rung spacing: still
@@ -252,7 +253,7 @@ class ClimbGait(LegTransfer):
             # play, then it stops (farther, it would drag its hook off the rung).
             if math.hypot(e[i], e[i + 2]) > g.release_error:
                 self._slack[leg] = 0.0
-            free = self._slack[leg] < limit
+            free = limit <= 0 or self._slack[leg] < limit
             # A foot moved towards the base of its U presses the rung and moves the body; moved
             # the other way, or along the U, it would only slide its hook on the rung.
             if abs(s_dz) >= 0.5 and dz * s_dz < 0 and abs(e[i + 2]) < g.hold_error_limit and free:
@@ -271,11 +272,14 @@ class ClimbGait(LegTransfer):
         against its supporting direction at the approach speed until the error against that
         direction rises by ``seat_error`` (the U's base met the rung) or it has moved
         ``seat_travel``. Pressed, the hook holds again and pins its rung along the U too (the
-        ladder estimate of the next rungs). The phase lasts ``hold_ticks``, or until the
-        presses are done.
+        ladder estimate of the next rungs). A hook that met nothing goes back onto its own rung
+        (the moves of a transfer, to the same rung), one at a time. The phase lasts at least
+        ``hold_ticks``, and until the presses and those moves are done.
         """
         g = self.gait
-        if self._phase_tick == -1 and g.seat_travel > 0:  # the first sample of the phase
+        if self._phase_tick == -1:  # the first sample of the phase
+            self._slack = [0.0] * N_LEGS
+        if self._phase_tick == -1 and g.seat_travel > 0:
             for leg in range(N_LEGS):
                 i = 3 * leg
                 if self._role[leg] == _STANCE and math.hypot(e[i], e[i + 2]) < g.release_error:
@@ -287,7 +291,7 @@ class ClimbGait(LegTransfer):
             if against - base > g.seat_error:
                 self.events.append(f"gait: leg {leg} pressed onto its rung ({moved * 1e3:.1f} mm)")
                 del self._seating[leg]
-            elif moved >= g.seat_travel:
+            elif moved >= g.seat_travel:  # (the step that passes it included)
                 self.events.append(
                     f"gait: leg {leg} met no rung within {moved * 1e3:.0f} mm: hooks it again"
                 )
@@ -300,7 +304,9 @@ class ClimbGait(LegTransfer):
                 self._seating[leg][3] = moved + step
         if self._seating:
             return
-        if self._reseat and self.stop_reason is None:
+        if self.stop_reason is not None:
+            return
+        if self._reseat:
             self._move_leg(self._reseat[0], feet, support, e)
         elif self._phase_tick + 1 >= g.hold_ticks:
             self._enter(1)

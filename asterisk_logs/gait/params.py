@@ -117,7 +117,7 @@ class GaitParams(ControllerParams):
     hold_error_limit: float = param(
         0.020, "m", "paper r (IV-D): a holding leg stops pushing in x at this error"
     )
-    hold_ticks: float = param(30, "samples", OURS + ": phase 1 length")
+    hold_ticks: float = param(30, "samples", OURS + ": shortest phase 1")
     still_ticks: float = param(200, "samples", "paper IV-D: d_move = 0 for 200 samples first")
     settle_ticks: float = param(
         60,
@@ -129,7 +129,8 @@ class GaitParams(ControllerParams):
         0.005,
         "m",
         OURS + ": farthest the hold law moves a foot that carries no load (E < release_error): "
-        "it takes up the U's play (2 hook_play), no more; farther the hook would leave its rung",
+        "it takes up the U's play (2 hook_play), no more; farther the hook would leave its rung; "
+        "0: no limit",
     )
     seat_travel: float = param(
         0.012,
@@ -140,10 +141,7 @@ class GaitParams(ControllerParams):
     )
 
     #: Logs recorded before these parameters existed ran without them.
-    legacy: ClassVar[dict[str, float]] = {
-        "free_travel": 1.0,
-        "seat_travel": 0.0,
-    }
+    legacy: ClassVar[dict[str, float]] = {"free_travel": 0.0, "seat_travel": 0.0}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -154,10 +152,10 @@ class GaitParams(ControllerParams):
                 f"min_clearance {self.min_clearance} m, clearance {self.clearance} m",
                 "give 0 < min_clearance <= clearance",
             )
-        if self.seat_travel < 0 or self.free_travel <= 0:
+        if self.seat_travel < 0 or self.free_travel < 0:
             raise ParameterError(
                 f"seat_travel {self.seat_travel} m, free_travel {self.free_travel} m",
-                "give seat_travel >= 0 and free_travel > 0",
+                "give seat_travel >= 0 and free_travel >= 0 (0: off)",
             )
         for name in ("swing_speed", "approach_speed", "side_clearance", "seat_error"):
             if getattr(self, name) <= 0:

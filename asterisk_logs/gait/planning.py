@@ -33,6 +33,8 @@ class TransferPlanning:
     _rung: list[int]
     _pair_at: int
     _reseat: list[int]
+    _seating: dict[int, list[float]]
+    _slack: list[float]
     _path: list[Point]
     _sub_tick: int
     _quiet: int
@@ -63,6 +65,8 @@ class TransferPlanning:
         self.stop_reason = f"gait fault: {text}"
         self.events.append(self.stop_reason)
         self._role = [_STANCE] * N_LEGS  # everything holds where it is
+        self._reseat.clear()
+        self._seating.clear()
 
     def _set_foot(self, leg: int, point: tuple[float, float]) -> None:
         self._p_d[3 * leg] = point[0]
@@ -131,6 +135,9 @@ class TransferPlanning:
         """Rungs the moving leg goes up: 1 in a transfer, 0 when it hooks its rung again."""
         return 0 if self._reseat and self._reseat[0] == leg else 1
 
+    def _goal(self, leg: int) -> str:
+        return "the next rung" if self._rungs_up(leg) else "its rung"
+
     def _target(self, leg: int, feet: Flat, e: Flat, support: Flat) -> tuple[float, float]:
         """(x, z) of the hook centre seated on the rung the leg goes to, at the leg's y."""
         rung = self._rung[leg] + self._rungs_up(leg)
@@ -167,12 +174,14 @@ class TransferPlanning:
             self._path = []
             self._replan = True
             if self._sub_tick > self.gait.timeout_ticks:
-                self._fault(f"leg {leg}: the next rung stays out of reach")
+                self._fault(f"leg {leg}: {self._goal(leg)} stays out of reach")
             return
         self._replan = False
         here = (self._p_d[3 * leg], self._p_d[3 * leg + 2])
         z_old, z_new = self._rung_point[1], target[1]
         rungs = (self._rung_point, target)
+        if not self._rungs_up(leg):  # back onto its own rung: pass it half-way to the next one
+            z_new = z_old + (1.0 if self._upper[leg] else -1.0) * self.model.ladder.rung_spacing_m
         # The natural sides, then in front, then behind; wide of the rungs if the leg reaches.
         # A path that crosses the rung plane does so half-way between the rungs, or else a
         # quarter of the way from the next rung or from the old one (near its J1 a leg cannot
@@ -190,7 +199,7 @@ class TransferPlanning:
             if all(self._reachable(leg, p) for p in sample_path(pts, 0.01)):
                 break
         else:
-            self._fault(f"leg {leg}: no swing path to the next rung within reach")
+            self._fault(f"leg {leg}: no swing path to {self._goal(leg)} within reach")
             return
         self._path = sample_path(pts, self._swing_step)[1:]
         self._s = c

@@ -263,6 +263,7 @@ class LegTransfer(TransferPlanning):
             # It holds the goals of its last command (pressed onto the rung); a hook put back
             # on its own rung rests where it is, as it was (not pressing: no internal force).
             self._p_d[i : i + 3] = self._tk.foot(leg, self._q_cmd)
+            self._slack[leg] = 0.0
             if self._reseat and self._reseat[0] == leg:
                 self._reseat.pop(0)
                 self._p_d[i], self._p_d[i + 2] = feet_x, feet_z

@@ -249,15 +249,16 @@ def test_a_hook_that_meets_no_rung_is_hooked_again(model: RobotModel) -> None:
     quiet = _holding(model, seat_travel=0.0)  # no presses: straight on to phase 2
     for _ in range(40):
         quiet.step(quiet.state.q_cmd)
-    assert PHASES[quiet.phase] == "left" and not any("rung" in e for e in quiet.events[:1])
+    assert PHASES[quiet.phase] == "left"
+    assert not any("pressed onto" in e or "met no rung" in e for e in quiet.events)
 
 
-@pytest.mark.parametrize("free_travel", [0.005, 1.0])
+@pytest.mark.parametrize("free_travel", [0.005, 0.0])
 def test_the_hold_law_moves_an_unloaded_foot_only_through_its_play(
     model: RobotModel, free_travel: float
 ) -> None:
     """A foot without load moves only its hook: the height law stops it after free_travel
-    (1 m: no limit, the old behaviour, which walked a loose hook 65 mm off its rung)."""
+    (0: no limit, the old behaviour, which walked a loose hook 65 mm off its rung)."""
     g = _holding(model, free_travel=free_travel, seat_travel=0.0)
     q1 = lift_postures(model, 2).q[1].ravel().tolist()
     feet, support = g._tk.forward(q1)
@@ -266,7 +267,49 @@ def test_the_hold_law_moves_an_unloaded_foot_only_through_its_play(
     for _ in range(200):
         g._regulate(feet, support, [0.0] * 18)
     moved = max(abs(a - b) for a, b in zip(g._p_d, feet, strict=True))
-    if free_travel < 1.0:
+    if free_travel > 0:
         assert free_travel <= moved < free_travel + 0.001
     else:
         assert moved > 0.050
+
+
+def test_a_hook_put_back_on_its_rung_rests_where_it_seated(model: RobotModel) -> None:
+    """The end of a reseat: the guarded approach of leg 2 meets the U's base (pressed 5 mm,
+    held). Its rung count and the pair counter stay, its command goes to its measured foot (no
+    press, no internal force), and phase 2 follows."""
+    from asterisk_logs.gait.params import _PRESS_TICKS  # noqa: PLC0415
+
+    g = _holding(model, seat_travel=0.0)
+    q1 = lift_postures(model, 2).q[1]
+    feet, support = g._tk.forward(q1.ravel().tolist())
+    g.step(q1)  # the first sample of phase 1
+    leg, i = 2, 6
+    sx, sz = support[4], support[5]
+    g._reseat = [leg]
+    g._role[leg] = ROLES.index("approach")
+    g._approach_dir = (sx, sz)
+    g._sub_tick, g._s, g._baseline, g._press = 100, 0.0, 0.0, _PRESS_TICKS
+    g._p_d[i] = feet[i] - 0.005 * sx  # pressed 5 mm onto the base
+    g._p_d[i + 2] = feet[i + 2] - 0.005 * sz
+    g._press_across = (g._p_d[i] - feet[i]) * -sz + (g._p_d[i + 2] - feet[i + 2]) * sx
+    g._q_cmd, _ = g._tk.inverse(list(g._p_d), g._q_cmd[0::3])  # the servos hold the press
+    rungs = list(g._rung)
+    g.step(q1)
+    assert any(f"leg {leg} seated on rung -1" in e for e in g.drain_events())
+    assert g._reseat == [] and g._role[leg] == ROLES.index("stance") and g._pair_at == 0
+    assert g._rung == rungs
+    # At its foot (the height law may have moved it 0.3 mm since): not pressing 5 mm.
+    assert math.hypot(g._p_d[i] - feet[i], g._p_d[i + 2] - feet[i + 2]) < 0.001
+    for _ in range(40):
+        g.step(q1)
+    assert PHASES[g.phase] == "left"
+
+
+def test_a_fault_in_phase_1_stops_the_gait_there(model: RobotModel) -> None:
+    g = _holding(model)
+    while len(g._reseat) < 6:  # the feet follow their commands: every hook met nothing
+        g.step(g.state.q_cmd)
+    g._fault("test")
+    for _ in range(40):
+        g.step(g.state.q_cmd)
+    assert PHASES[g.phase] == "hold" and g._reseat == [] and not g._seating

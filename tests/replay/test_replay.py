@@ -182,13 +182,13 @@ def test_gait_parameters_added_later_replay_as_the_log_ran() -> None:
         make_controller("proposed", default_model()), {"params": json.dumps(logged)}, {}
     )
     assert isinstance(gait, ClimbGait)
-    assert gait.gait.seat_travel == 0.0 and gait.gait.free_travel == 1.0 and gait.gait.rungs == 2
+    assert gait.gait.seat_travel == 0.0 and gait.gait.free_travel == 0.0 and gait.gait.rungs == 2
     logged.append({"name": "seat_travel", "value": 0.01})
     gait = climb_gait(
         make_controller("proposed", default_model()), {"params": json.dumps(logged)}, {}
     )
     assert isinstance(gait, ClimbGait) and gait.gait.seat_travel == 0.01
-    assert gait.gait.free_travel == 1.0
+    assert gait.gait.free_travel == 0.0
     gait = climb_gait(
         make_controller("proposed", default_model()),
         {"params": json.dumps(logged)},
