@@ -127,7 +127,6 @@ def build_controller(
     """The replay controller: logged parameters it knows, then the user's overrides."""
     ref = reference or inputs.controller_ref
     probe = make_controller(ref, inputs.model)
-    known = {d["name"] for d in probe.params.describe()}
     gait_meta = inputs.log.metadata.get("gait")
     gait_over: dict[str, str] = {}
     if gait_meta is not None:  # a climb: the gait's overrides are the user's gait names
@@ -136,10 +135,9 @@ def build_controller(
         names = {d["name"] for d in GaitParams().describe()}
         gait_over = {k: v for k, v in overrides.items() if k in names}
         overrides = {k: v for k, v in overrides.items() if k not in names}
-    base: dict[str, float | str] = {k: v for k, v in inputs.params.items() if k in known}
-    if inputs.params and ref == inputs.controller_ref:  # parameters added after the log
-        legacy = type(probe.params).legacy  # was recorded: as the code then ran
-        base.update({k: v for k, v in legacy.items() if k in known and k not in inputs.params})
+    # Parameters added after the log was recorded run as the code then ran, when the log is
+    # replayed through the controller that recorded it.
+    base = type(probe.params).logged_values(inputs.params, ref == inputs.controller_ref)
     base.update(overrides)
     ctl = make_controller(ref, inputs.model, base)
     if gait_meta is None:
@@ -160,11 +158,7 @@ def climb_gait(
             "give a controller derived from FootSpaceController",
         )
     logged = {d["name"]: str(d["value"]) for d in json.loads(gait_meta.get("params", "[]"))}
-    known = {d["name"] for d in GaitParams().describe()}
-    given: dict[str, float | str] = {k: v for k, v in logged.items() if k in known}
-    if logged:  # parameters added after the log was recorded: as the code then ran
-        given = {**{k: v for k, v in GaitParams.legacy.items() if k not in logged}, **given}
-    params = GaitParams().with_overrides(given)
+    params = GaitParams().with_overrides(GaitParams.logged_values(logged))
     return ClimbGait(controller, params.with_overrides(overrides))
 
 

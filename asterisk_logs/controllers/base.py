@@ -73,6 +73,18 @@ class ControllerParams:
                 ) from err
         return dataclasses.replace(self, **changes)
 
+    @classmethod
+    def logged_values(
+        cls, logged: Mapping[str, float | str], legacy: bool = True
+    ) -> dict[str, float | str]:
+        """The values of a log's parameters that this class knows, and (``legacy``, when the
+        log has parameters at all) the :attr:`legacy` value of each one it lacks."""
+        known = {f.name for f in fields(cls)}
+        out: dict[str, float | str] = {k: v for k, v in logged.items() if k in known}
+        if legacy and logged:
+            out.update({k: v for k, v in cls.legacy.items() if k in known and k not in logged})
+        return out
+
     def describe(self) -> list[dict[str, Any]]:
         """Every parameter with its value, unit and source (for logs and ``--help``)."""
         return [
