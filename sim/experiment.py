@@ -17,7 +17,7 @@ import numpy as np
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
-from asterisk_logs.kinematics import FloatArray, kinematics
+from asterisk_logs.kinematics import BoolArray, FloatArray, kinematics
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
 from asterisk_logs.scenarios import Scenario
 from sim.backend import SimBackend, Truth
@@ -221,6 +221,20 @@ def summarise(  # noqa: PLR0917 (one record of a run)
     } | _climb_summary(scene, controller, states, truths)
 
 
+def in_u(scene: Scene, rung_offset: FloatArray) -> BoolArray:
+    """Per hook: the nearest rung's axis lies inside the U (between the prongs' axes, and
+    between the base and the line of the tips), not beside a prong or past the tips.
+
+    ``rung_offset`` (6, 2) [m] from :class:`sim.backend.Truth`. A hook that rests a prong's
+    outside on a rung touches it, yet holds nothing: the rung is a prong's reach plus its radius
+    across (21 mm with the packaged hook), against at most the U's play (2.5 mm) when seated.
+    """
+    hook = scene.hook
+    reach = 0.5 * scene.model.ladder.rung_diameter_m + hook.gap_m + hook.rod_radius_m
+    along, across = rung_offset[:, 0], rung_offset[:, 1]
+    return np.asarray((np.abs(across) < reach) & (along > -reach * hook.depth) & (along < reach))
+
+
 #: The gait's phase index of the lift (asterisk_logs.gait.climb.PHASES).
 _LIFT_PHASE = 4
 
@@ -228,8 +242,9 @@ _LIFT_PHASE = 4
 def _climb_summary(
     scene: Scene, controller: Controller, states: list[Any], truths: list[Truth]
 ) -> dict[str, Any]:
-    """For the climbing gait: rungs climbed, and every hook on its rung at each lift's start
-    (simulator truth: the rung each hook touches) after the legs were moved."""
+    """For the climbing gait: rungs climbed, and every hook seated on its rung at each lift's
+    start after the legs were moved (simulator truth: the hook touches the rung it should, and
+    holds it in its U, :func:`in_u`)."""
     climbed = getattr(controller, "rungs_climbed", None)
     if climbed is None:
         return {}
@@ -242,8 +257,9 @@ def _climb_summary(
             expected = [scene.lower_rung + lifts + (1 if u else 0) for u in upper]
             lifts += 1
             found = truths[t].hook_rung.tolist()
-            checks.append({"tick": t, "expected": expected, "touching": found})
-    right = all(c["expected"] == c["touching"] for c in checks)
+            inside = in_u(scene, truths[t].rung_offset).tolist()
+            checks.append({"tick": t, "expected": expected, "touching": found, "in_u": inside})
+    right = all(c["expected"] == c["touching"] and all(c["in_u"]) for c in checks)
     return {
         "rungs_climbed": int(climbed),
         "hooks_seated_right": right if checks else None,

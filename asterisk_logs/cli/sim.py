@@ -86,7 +86,11 @@ def _text(s: dict[str, Any]) -> str:
         f"{s['sim_time_s']:.1f} s simulated in {s['wall_s']:.2f} s ({s['rtf']}x real time)"
     )
     if "rungs_climbed" in s:
-        right = {True: "every hook on its rung", False: "a hook off its rung", None: "no"}
+        right = {
+            True: "every hook seated on its rung",
+            False: "a hook off its rung or beside it",
+            None: "no",
+        }
         tail += (
             f"\nclimbed {s['rungs_climbed']} rung(s) (gait: {s['gait_stop'] or 'stopped'}); "
             f"{right[s['hooks_seated_right']]} at each lift's start (simulator truth); "

@@ -151,6 +151,7 @@ class ClimbGait(LegTransfer):
         self._s0 = 0.0
         self._press = 0
         self._press_across = 0.0
+        self._press_s = 0.0
         self._rung_point = (0.0, 0.0)
         self._aim = (0.0, 0.0)
         self._s = 0.0

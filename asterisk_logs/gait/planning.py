@@ -49,6 +49,7 @@ class TransferPlanning:
     _s0: float
     _press: int
     _press_across: float
+    _press_s: float
     _rung_point: Point
     _aim: Point
     _s: float

@@ -246,6 +246,7 @@ class LegTransfer(TransferPlanning):
         if self._press == 0 and pressed > g.seat_error and self._s <= g.seat_depth:
             self._press = 1
             self._press_across = across
+            self._press_s = self._s
         elif self._press:
             self._press += 1
         if self._press > _PRESS_TICKS:
@@ -256,7 +257,8 @@ class LegTransfer(TransferPlanning):
                 return
             self.events.append(
                 f"gait: leg {leg} seated on rung {self._rung[leg]:+d} "
-                f"(try {self._tries + 1}, error {against * 1e3:.1f} mm)"
+                f"(try {self._tries + 1}, error {against * 1e3:.1f} mm, "
+                f"{-self._press_s * 1e3:+.1f} mm past the estimate)"
             )
             self._role[leg] = _STANCE
             self._press = 0

@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from asterisk_logs.cli import main
 from asterisk_logs.controllers import ForceDistributionController, make_controller
-from asterisk_logs.geometry import RobotModel
+from asterisk_logs.geometry import UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import kinematics
 from asterisk_logs.scenarios import Scenario, hold, make_scenario
-from sim.experiment import SimRun, simulate
+from sim.backend import Truth
+from sim.experiment import SimRun, _climb_summary, simulate
+from sim.mjcf import Scene
+from sim.servo import ServoModel
 
 SUMMARY_KEYS = {
     "fell",
@@ -142,3 +146,27 @@ def test_cli_sim_bad_input(
 def test_settling_can_be_skipped(model: RobotModel) -> None:
     run = simulate(model, make_controller("proposed", model), hold(0.2), settle_s=0.0)
     assert run.summary["fell"] is False and run.summary["ticks"] == 11
+
+
+def test_a_hook_beside_its_rung_is_not_seated(model: RobotModel) -> None:
+    """The climb's hook check at a lift's start: touching the right rung is not enough, the
+    rung must lie in the U (a prong's outside resting on it touches it too)."""
+    scene = Scene(model, ServoModel(model.stall_torque_nm))
+    expected = [scene.lower_rung + 1 + (1 if leg in UPPER_LEGS else 0) for leg in range(6)]
+
+    def truth(offsets: np.ndarray) -> Truth:
+        zero = np.zeros((6, 3))
+        hooks = np.array(expected)
+        return Truth(0, np.zeros(3), np.array([1.0, 0, 0, 0]), zero, hooks, 0.0, offsets, hooks)
+
+    seated = np.tile([0.0025, 0.0], (6, 1))
+    beside = seated.copy()
+    beside[5] = [0.0, -0.021]
+    states = [SimpleNamespace(phase=p) for p in (3, 4)]
+    gait = SimpleNamespace(rungs_climbed=1, stop_reason="done")
+    good = _climb_summary(scene, gait, states, [truth(seated)] * 2)  # type: ignore[arg-type]
+    bad = _climb_summary(scene, gait, states, [truth(beside)] * 2)  # type: ignore[arg-type]
+    assert good["hooks_seated_right"] is True
+    assert bad["hooks_seated_right"] is False
+    assert bad["hook_checks"][0]["touching"] == expected
+    assert bad["hook_checks"][0]["in_u"] == [True] * 5 + [False]
