@@ -47,6 +47,7 @@ from asterisk_logs.gait.params import (
     _DONE,
     _HOLD,
     _LIFT,
+    _RELIEF_GAIN,
     _STANCE,
     _SWING,
     _TRIM_STEP_M,
@@ -137,6 +138,7 @@ class ClimbGait(LegTransfer):
         self._seating: dict[int, list[float]] = {}
         self._reseat: list[int] = []
         self._slack = [0.0] * N_LEGS
+        self._squeezers: set[int] = set()
         self._path: list[tuple[float, float]] = []
         self._sub_tick = 0
         self._quiet = 0
@@ -250,6 +252,11 @@ class ClimbGait(LegTransfer):
                 continue
             i = 3 * leg
             s_dx, s_dz = support[2 * leg], support[2 * leg + 1]
+            if leg in self._squeezers:  # lets its load go, and holds
+                if math.hypot(e[i], e[i + 2]) > g.release_error:
+                    self._p_d[i] -= _RELIEF_GAIN * e[i]
+                    self._p_d[i + 2] -= _RELIEF_GAIN * e[i + 2]
+                continue
             # A foot that carries no load moves nothing but its hook: it may take up the U's
             # play, then it stops (farther, it would drag its hook off the rung).
             if math.hypot(e[i], e[i + 2]) > g.release_error:
@@ -280,6 +287,7 @@ class ClimbGait(LegTransfer):
         g = self.gait
         if self._phase_tick == -1:  # the first sample of the phase
             self._slack = [0.0] * N_LEGS
+            self._squeezers = self._find_squeezers(support, e)
         if self._phase_tick == -1 and g.seat_travel > 0:
             for leg in range(N_LEGS):
                 i = 3 * leg
@@ -311,6 +319,31 @@ class ClimbGait(LegTransfer):
             self._move_leg(self._reseat[0], feet, support, e)
         elif self._phase_tick + 1 >= g.hold_ticks:
             self._enter(1)
+
+    def _find_squeezers(self, support: Flat, e: Flat) -> set[int]:
+        """Holding legs that pull their rung against the leg that carries it (phase 1 start).
+
+        A leg whose supporting direction points within 60 deg of downwards cannot carry the
+        robot's weight (paper IV-B: s_z = 0), so a load above ``squeeze_error`` on it is
+        internal force: after the proposed lift at 340 mm legs 2 and 4 pull (+14, -11) N
+        against leg 3's (-34, +36) N (simulator truth), and leg 3's J3 stalls. Such a leg lets
+        its load go (the command follows its foot) and the hold law leaves it alone until it
+        moves; ``squeeze_error`` 0: never.
+        """
+        g = self.gait
+        if g.squeeze_error <= 0:
+            return set()
+        found = {
+            leg
+            for leg in range(N_LEGS)
+            if self._role[leg] == _STANCE
+            and support[2 * leg + 1] <= -0.5
+            and math.hypot(e[3 * leg], e[3 * leg + 2]) > g.squeeze_error
+        }
+        if found:
+            legs = ", ".join(str(leg) for leg in sorted(found))
+            self.events.append(f"gait: legs {legs} pull their rung against its carrier: let go")
+        return found
 
     def _hold_height(self) -> float:
         """Height of the cycle's rung to hold: the middle of the window, or, while an upper leg

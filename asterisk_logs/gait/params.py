@@ -42,6 +42,8 @@ _RISE_TICKS = 20
 _UNHOOK_SHIFTS = (0.0, 1.0, 2.0, -1.0, -2.0)
 #: Fresh swing plans after a swinging hook struck something, before the gait stops.
 _SWING_REPLANS = 2
+#: Per sample, the share of its error a squeezing leg lets go (squeeze_error).
+_RELIEF_GAIN = 0.05
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
 _PRESS_TICKS = 5
 #: Samples a leg waits, released or at its approach point, before its hook moves near a rung.
@@ -140,8 +142,22 @@ class GaitParams(ControllerParams):
         "presses",
     )
 
+    squeeze_error: float = param(
+        0.003,
+        "m",
+        OURS + ": at the start of phase 1, a holding leg that cannot carry the weight (its "
+        "supporting direction within 60 deg of downwards) with an error above this pulls its "
+        "rung against the leg that carries it (the proposed lift leaves legs 2 and 4 so at "
+        "340 mm, and leg 3's J3 then stalls): it lets that load go and pushes no more until "
+        "it moves; 0: never",
+    )
+
     #: Logs recorded before these parameters existed ran without them.
-    legacy: ClassVar[dict[str, float]] = {"free_travel": 0.0, "seat_travel": 0.0}
+    legacy: ClassVar[dict[str, float]] = {
+        "free_travel": 0.0,
+        "seat_travel": 0.0,
+        "squeeze_error": 0.0,
+    }
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -152,10 +168,11 @@ class GaitParams(ControllerParams):
                 f"min_clearance {self.min_clearance} m, clearance {self.clearance} m",
                 "give 0 < min_clearance <= clearance",
             )
-        if self.seat_travel < 0 or self.free_travel < 0:
+        if self.seat_travel < 0 or self.free_travel < 0 or self.squeeze_error < 0:
             raise ParameterError(
-                f"seat_travel {self.seat_travel} m, free_travel {self.free_travel} m",
-                "give seat_travel >= 0 and free_travel >= 0 (0: off)",
+                f"seat_travel {self.seat_travel} m, free_travel {self.free_travel} m, "
+                f"squeeze_error {self.squeeze_error} m",
+                "give seat_travel, free_travel and squeeze_error >= 0 (0: off)",
             )
         for name in ("swing_speed", "approach_speed", "side_clearance", "seat_error"):
             if getattr(self, name) <= 0:

@@ -50,6 +50,7 @@ class TransferPlanning:
     _press: int
     _press_across: float
     _press_s: float
+    _squeezers: set[int]
     _rung_point: Point
     _aim: Point
     _s: float

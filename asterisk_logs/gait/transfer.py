@@ -52,6 +52,7 @@ class LegTransfer(TransferPlanning):
         err = math.sqrt(e[i] ** 2 + e[i + 2] ** 2)
         self._sub_tick += 1
         if role == _STANCE:
+            self._squeezers.discard(leg)
             self._role[leg] = _UNLOAD
             self._sub_tick = 0
             self._quiet = 0

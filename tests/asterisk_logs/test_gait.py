@@ -313,3 +313,35 @@ def test_a_fault_in_phase_1_stops_the_gait_there(model: RobotModel) -> None:
     for _ in range(40):
         g.step(g.state.q_cmd)
     assert PHASES[g.phase] == "hold" and g._reseat == [] and not g._seating
+
+
+@pytest.mark.parametrize("squeeze_error", [0.003, 0.0])
+def test_a_leg_that_pulls_its_rung_against_the_carrier_lets_go(
+    model: RobotModel, squeeze_error: float
+) -> None:
+    """At the start of phase 1 a holding leg that cannot carry the weight (s_d within 60 deg
+    of downwards) with 4 mm of error (> squeeze_error) lets its load go to release_error and
+    stays there; the others are untouched by the rule (0: never)."""
+    g = _holding(model, seat_travel=0.0, squeeze_error=squeeze_error)
+    q1 = lift_postures(model, 2).q[1]
+    feet, support = g._tk.forward(q1.ravel().tolist())
+    down = [leg for leg in range(6) if support[2 * leg + 1] <= -0.5]
+    assert down  # legs 2 and 4 in this posture
+    g._p_d = list(feet)
+    for leg in down:  # pressing its rung towards its U's base, 4 mm
+        g._p_d[3 * leg] -= 0.004 * support[2 * leg]
+        g._p_d[3 * leg + 2] -= 0.004 * support[2 * leg + 1]
+    for _ in range(80):
+        g.step(q1)
+    events = g.drain_events()
+    errors = [
+        math.hypot(g._p_d[3 * leg] - feet[3 * leg], g._p_d[3 * leg + 2] - feet[3 * leg + 2])
+        for leg in down
+    ]
+    if squeeze_error > 0:
+        assert g._squeezers == set(down)
+        assert any("pull their rung against its carrier: let go" in e for e in events)
+        assert all(g.gait.release_error - 0.0005 < err <= g.gait.release_error for err in errors)
+    else:
+        assert not g._squeezers and not any("let go" in e for e in events)
+        assert all(err > 0.0035 for err in errors)

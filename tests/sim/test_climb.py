@@ -22,10 +22,11 @@ def _climb(
     *,
     realistic: bool = False,
     overrides: dict[str, str] | None = None,
+    gait: dict[str, str] | None = None,
 ) -> SimRun:
     m = model.with_ladder(rung_spacing_m=spacing_m)
     ctl = make_controller(controller, m, overrides or {})
-    scenario, runner = prepare("climb", ctl, spacing_m, rungs=rungs)
+    scenario, runner = prepare("climb", ctl, spacing_m, rungs=rungs, gait_overrides=gait)
     return simulate(m, runner, scenario, realistic=realistic)
 
 
@@ -111,9 +112,8 @@ def test_three_rungs_with_realistic_servos_and_the_previous_method(model: RobotM
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="open: at l = 340 mm (the paper's limit) the proposed method seats hooks on a "
-    "prong's tip where the next rung is located 10-17 mm off along the approach, its second "
-    "lift rises short and the third cycle fails (docs/gait.md)",
+    reason="open: at l = 340 mm (the paper's limit) the proposed method's third cycle fails: "
+    "leg 1 strikes its next rung while swinging (docs/gait.md)",
 )
 def test_three_rungs_of_340_mm_with_the_proposed_method(model: RobotModel) -> None:
     s = _climb(model, "proposed", 3, 0.34).summary
@@ -123,11 +123,14 @@ def test_three_rungs_of_340_mm_with_the_proposed_method(model: RobotModel) -> No
 
 @pytest.mark.slow
 def test_two_lifts_of_340_mm_with_the_proposed_method(model: RobotModel) -> None:
-    """What the proposed method reaches at 340 mm: two lifts without falling (the second one
-    short: a hook seated on a prong's tip carries nothing; docs/gait.md)."""
+    """What the proposed method reaches at 340 mm: two full lifts with every hook seated, and
+    no servo at stall (legs 2 and 4 let go of the load they pull against leg 3 after each
+    lift: squeeze_error; docs/gait.md)."""
     s = _climb(model, "proposed", 2, 0.34).summary
-    assert not s["fell"] and s["gait_stop"] == "done" and s["rungs_climbed"] == 2
-    assert s["rise_m"] > 0.5
+    _criteria(s, 2, 0.34)
+    assert s["saturated_servo_max_fraction"] <= 0.05
+    old = _climb(model, "proposed", 2, 0.34, gait={"squeeze_error": "0"}).summary
+    assert old["saturated_servo_max_fraction"] > 0.15  # leg 3's J3 at stall
 
 
 def test_sim_climb_cli_prints_the_summary(capsys: pytest.CaptureFixture[str]) -> None:
