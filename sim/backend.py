@@ -34,7 +34,7 @@ class Truth:
     centre, in the plane across the rungs, ``along`` the U towards its base (the supporting
     direction) and ``across`` it; ``nearest_rung`` (6,) that rung's index. A seated hook holds its
     rung within the U's play of its centre; a hook resting a prong's outside on the rung has it
-    a prong's reach plus the rung's radius across.
+    a prong's reach (to the rod's axis) plus the rod's and the rung's radii across (21.2 mm).
     """
 
     t_ns: int

@@ -342,7 +342,8 @@ class ClimbGait(LegTransfer):
         }
         if found:
             legs = ", ".join(str(leg) for leg in sorted(found))
-            self.events.append(f"gait: legs {legs} pull their rung against its carrier: let go")
+            who = f"legs {legs} pull their" if len(found) > 1 else f"leg {legs} pulls its"
+            self.events.append(f"gait: {who} rung against its carrier: let go")
         return found
 
     def _hold_height(self) -> float:

@@ -168,6 +168,12 @@ class GaitParams(ControllerParams):
                 f"min_clearance {self.min_clearance} m, clearance {self.clearance} m",
                 "give 0 < min_clearance <= clearance",
             )
+        if 0 < self.squeeze_error < self.release_error:
+            raise ParameterError(
+                f"squeeze_error {self.squeeze_error} m below release_error {self.release_error} m",
+                "give squeeze_error 0 (off) or at least release_error (a relieved leg lets its "
+                "load go down to release_error)",
+            )
         if self.seat_travel < 0 or self.free_travel < 0 or self.squeeze_error < 0:
             raise ParameterError(
                 f"seat_travel {self.seat_travel} m, free_travel {self.free_travel} m, "

@@ -321,27 +321,42 @@ def test_a_leg_that_pulls_its_rung_against_the_carrier_lets_go(
 ) -> None:
     """At the start of phase 1 a holding leg that cannot carry the weight (s_d within 60 deg
     of downwards) with 4 mm of error (> squeeze_error) lets its load go to release_error and
-    stays there; the others are untouched by the rule (0: never)."""
+    stays there; leg 3, loaded as much but carrying the weight, is not relieved (0: never)."""
     g = _holding(model, seat_travel=0.0, squeeze_error=squeeze_error)
     q1 = lift_postures(model, 2).q[1]
     feet, support = g._tk.forward(q1.ravel().tolist())
     down = [leg for leg in range(6) if support[2 * leg + 1] <= -0.5]
-    assert down  # legs 2 and 4 in this posture
+    assert down == [2, 4]  # in this posture
     g._p_d = list(feet)
-    for leg in down:  # pressing its rung towards its U's base, 4 mm
+    for leg in (*down, 3):  # each presses its rung towards its U's base, 4 mm
         g._p_d[3 * leg] -= 0.004 * support[2 * leg]
         g._p_d[3 * leg + 2] -= 0.004 * support[2 * leg + 1]
     for _ in range(80):
         g.step(q1)
     events = g.drain_events()
-    errors = [
-        math.hypot(g._p_d[3 * leg] - feet[3 * leg], g._p_d[3 * leg + 2] - feet[3 * leg + 2])
-        for leg in down
-    ]
+
+    def error(leg: int) -> float:
+        return math.hypot(g._p_d[3 * leg] - feet[3 * leg], g._p_d[3 * leg + 2] - feet[3 * leg + 2])
+
+    assert error(3) > 0.0035  # leg 3 carries the weight (s_d upwards): never relieved
     if squeeze_error > 0:
-        assert g._squeezers == set(down)
-        assert any("pull their rung against its carrier: let go" in e for e in events)
-        assert all(g.gait.release_error - 0.0005 < err <= g.gait.release_error for err in errors)
+        assert g._squeezers == {2, 4}
+        assert any("legs 2, 4 pull their rung against its carrier: let go" in e for e in events)
+        release = g.gait.release_error
+        assert all(release - 0.0005 < error(leg) <= release for leg in down)
     else:
         assert not g._squeezers and not any("let go" in e for e in events)
-        assert all(err > 0.0035 for err in errors)
+        assert all(error(leg) > 0.0035 for leg in down)
+
+
+def test_a_relieved_leg_rejoins_the_hold_law_when_it_moves(model: RobotModel) -> None:
+    """A squeezer stops being one when its transfer starts (it unloads anyway); squeeze_error
+    must be 0 or at least release_error (a relieved leg lets go down to release_error)."""
+    g = _holding(model, seat_travel=0.0)
+    q1 = lift_postures(model, 2).q[1].ravel().tolist()
+    feet, support = g._tk.forward(q1)
+    g._squeezers = {1, 2}
+    g._move_leg(1, feet, support, [0.0] * 18)
+    assert g._squeezers == {2} and g._role[1] == ROLES.index("unload")
+    with pytest.raises(ParameterError, match="squeeze_error"):
+        GaitParams(squeeze_error=0.001)

@@ -124,8 +124,8 @@ def test_three_rungs_of_340_mm_with_the_proposed_method(model: RobotModel) -> No
 @pytest.mark.slow
 def test_two_lifts_of_340_mm_with_the_proposed_method(model: RobotModel) -> None:
     """What the proposed method reaches at 340 mm: two full lifts with every hook seated, and
-    no servo at stall (legs 2 and 4 let go of the load they pull against leg 3 after each
-    lift: squeeze_error; docs/gait.md)."""
+    no servo at stall (after the first lift legs 2 and 4 let go of the load they pull against
+    leg 3: squeeze_error; docs/gait.md)."""
     s = _climb(model, "proposed", 2, 0.34).summary
     _criteria(s, 2, 0.34)
     assert s["saturated_servo_max_fraction"] <= 0.05

@@ -164,8 +164,8 @@ def test_a_hook_beside_its_rung_is_not_seated(model: RobotModel) -> None:
     beside[5] = [0.0, -0.021]
     states = [SimpleNamespace(phase=p) for p in (3, 4)]
     gait = SimpleNamespace(rungs_climbed=1, stop_reason="done")
-    good = _climb_summary(scene, gait, states, [truth(seated)] * 2)  # type: ignore[arg-type]
-    bad = _climb_summary(scene, gait, states, [truth(beside)] * 2)  # type: ignore[arg-type]
+    good = _climb_summary(scene, gait, states, [truth(seated)] * 2)
+    bad = _climb_summary(scene, gait, states, [truth(beside)] * 2)
     assert good["hooks_seated_right"] is True
     assert bad["hooks_seated_right"] is False
     assert bad["hook_checks"][0]["touching"] == expected
