@@ -30,11 +30,9 @@ class Truth:
     ``body_pos`` (3,) [m], ``body_quat`` (4,) w x y z; ``foot_force`` (6, 3) [N] the total force
     the rungs exert on each hook; ``hook_rung`` (6,) index of the rung each hook touches (-1:
     none; the lowest if it touches two); ``tilt_rad`` angle between the body's z axis and up.
-    ``rung_offset`` (6, 2) [m]: where the axis of the rung nearest each hook lies from the hook's
-    centre, in the plane across the rungs, ``along`` the U towards its base (the supporting
-    direction) and ``across`` it; ``nearest_rung`` (6,) that rung's index. A seated hook holds its
-    rung within the U's play of its centre; a hook resting a prong's outside on the rung has it
-    a prong's reach (to the rod's axis) plus the rod's and the rung's radii across (21.2 mm).
+    ``hook_centre``, ``hook_base`` (6, 2) [m]: world (x, z) of each hook's centre and of the axis
+    of its U's base, in the plane across the rungs (:func:`sim.experiment.rung_offsets` places
+    the rungs in the hooks' frames from them).
     """
 
     t_ns: int
@@ -43,8 +41,8 @@ class Truth:
     foot_force: FloatArray
     hook_rung: IntArray
     tilt_rad: float
-    rung_offset: FloatArray
-    nearest_rung: IntArray
+    hook_centre: FloatArray
+    hook_base: FloatArray
 
 
 class SimBackend:
@@ -74,7 +72,6 @@ class SimBackend:
             self._rung_of[m.geom(f"rung{k}").id] = k
         self._foot_site = np.array([m.site(f"leg{i}/foot").id for i in range(N_LEGS)])
         self._hook_base = np.array([m.geom(f"leg{i}/hook_base").id for i in range(N_LEGS)])
-        self._rung_geom = np.array([m.geom(f"rung{k}").id for k in range(scene.n_rungs)])
         q0 = scene.start_posture() if q_start is None else np.asarray(q_start, dtype=np.float64)
         self.data.qpos[self._qadr] = q0.reshape(-1)
         self._goal = q0.reshape(-1).copy()
@@ -165,7 +162,6 @@ class SimBackend:
             force[leg] += sign * (con.frame.reshape(3, 3).T @ self._f6[:3])
             k = int(self._rung_of[other])
             rung[leg] = k if rung[leg] < 0 else min(rung[leg], k)
-        offset, nearest = self._rung_offsets()
         quat = np.array(d.xquat[self._body])
         z_axis = d.xmat[self._body].reshape(3, 3)[:, 2]
         return Truth(
@@ -175,24 +171,9 @@ class SimBackend:
             foot_force=force,
             hook_rung=rung,
             tilt_rad=float(np.arccos(np.clip(z_axis[2], -1.0, 1.0))),
-            rung_offset=offset,
-            nearest_rung=nearest,
+            hook_centre=d.site_xpos[self._foot_site][:, ::2],  # (x, z): the rungs run along y
+            hook_base=d.geom_xpos[self._hook_base][:, ::2],
         )
-
-    def _rung_offsets(self) -> tuple[FloatArray, IntArray]:
-        """(along, across) of the nearest rung's axis from each hook centre, and its index."""
-        d = self.data
-        site = d.site_xpos[self._foot_site][:, [0, 2]]  # (6, 2): the rungs run along y
-        base = d.geom_xpos[self._hook_base][:, [0, 2]] - site
-        along_dir = base / np.linalg.norm(base, axis=1, keepdims=True)
-        across_dir = np.column_stack((-along_dir[:, 1], along_dir[:, 0]))
-        rel = d.geom_xpos[self._rung_geom][:, [0, 2]][None, :, :] - site[:, None, :]  # (6, n, 2)
-        nearest = np.argmin(np.einsum("lnk,lnk->ln", rel, rel), axis=1)
-        r = rel[np.arange(N_LEGS), nearest]
-        offset = np.column_stack(
-            (np.einsum("lk,lk->l", r, along_dir), np.einsum("lk,lk->l", r, across_dir))
-        )
-        return offset, nearest.astype(np.int64)
 
     # ------------------------------------------------------------ internals
     def _apply_gains(self) -> None:

@@ -17,7 +17,7 @@ import numpy as np
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
-from asterisk_logs.kinematics import BoolArray, FloatArray, kinematics
+from asterisk_logs.kinematics import BoolArray, FloatArray, IntArray, kinematics
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
 from asterisk_logs.scenarios import Scenario
 from sim.backend import SimBackend, Truth
@@ -30,6 +30,8 @@ __all__ = [
     "SetupError",
     "SimRun",
     "TickLog",
+    "in_u",
+    "rung_offsets",
     "settle_hanging",
     "simulate",
 ]
@@ -221,11 +223,30 @@ def summarise(  # noqa: PLR0917 (one record of a run)
     } | _climb_summary(scene, controller, states, truths)
 
 
+def rung_offsets(scene: Scene, truth: Truth) -> tuple[FloatArray, IntArray]:
+    """Where the axis of the rung nearest each hook lies from the hook's centre, in the plane
+    across the rungs: (6, 2) [m], ``along`` the U towards its base (the supporting direction)
+    and ``across`` it, and (6,) that rung's index. A seated hook holds its rung within the U's
+    play of its centre; a hook resting a prong's outside on the rung has it a prong's reach (to
+    the rod's axis) plus the rod's and the rung's radii across (21.2 mm)."""
+    along_dir = truth.hook_base - truth.hook_centre
+    along_dir /= np.linalg.norm(along_dir, axis=1, keepdims=True)
+    across_dir = np.column_stack((-along_dir[:, 1], along_dir[:, 0]))
+    d = scene.model.ladder.body_distance_m
+    rungs = np.array([(d, z) for z in scene.rung_heights_m()])
+    rel = rungs[None, :, :] - truth.hook_centre[:, None, :]  # (6, n, 2)
+    nearest = np.argmin(np.einsum("lnk,lnk->ln", rel, rel), axis=1)
+    r = rel[np.arange(N_LEGS), nearest]
+    along = np.einsum("lk,lk->l", r, along_dir)
+    across = np.einsum("lk,lk->l", r, across_dir)
+    return np.column_stack((along, across)), nearest.astype(np.int64)
+
+
 def in_u(scene: Scene, rung_offset: FloatArray) -> BoolArray:
     """Per hook: the nearest rung's axis lies inside the U (between the prongs' axes, and
     between the base and the line of the tips), not beside a prong or past the tips.
 
-    ``rung_offset`` (6, 2) [m] from :class:`sim.backend.Truth`. A hook that rests a prong's
+    ``rung_offset`` (6, 2) [m] from :func:`rung_offsets`. A hook that rests a prong's
     outside on a rung touches it, yet holds nothing: the rung is a prong's reach plus its radius
     across (21 mm with the packaged hook), against at most the U's play (2.5 mm) when seated.
     """
@@ -257,7 +278,7 @@ def _climb_summary(
             expected = [scene.lower_rung + lifts + (1 if u else 0) for u in upper]
             lifts += 1
             found = truths[t].hook_rung.tolist()
-            inside = in_u(scene, truths[t].rung_offset).tolist()
+            inside = in_u(scene, rung_offsets(scene, truths[t])[0]).tolist()
             checks.append({"tick": t, "expected": expected, "touching": found, "in_u": inside})
     right = all(c["expected"] == c["touching"] and all(c["in_u"]) for c in checks)
     return {

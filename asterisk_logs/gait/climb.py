@@ -252,14 +252,15 @@ class ClimbGait(LegTransfer):
                 continue
             i = 3 * leg
             s_dx, s_dz = support[2 * leg], support[2 * leg + 1]
+            loaded = math.hypot(e[i], e[i + 2]) > g.release_error
             if leg in self._squeezers:  # lets its load go, and holds
-                if math.hypot(e[i], e[i + 2]) > g.release_error:
+                if loaded:
                     self._p_d[i] -= _RELIEF_GAIN * e[i]
                     self._p_d[i + 2] -= _RELIEF_GAIN * e[i + 2]
                 continue
             # A foot that carries no load moves nothing but its hook: it may take up the U's
             # play, then it stops (farther, it would drag its hook off the rung).
-            if math.hypot(e[i], e[i + 2]) > g.release_error:
+            if loaded:
                 self._slack[leg] = 0.0
             free = limit <= 0 or self._slack[leg] < limit
             # A foot moved towards the base of its U presses the rung and moves the body; moved

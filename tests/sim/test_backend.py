@@ -10,7 +10,7 @@ from asterisk_logs.analysis.forces import horizontal_forces
 from asterisk_logs.backend import Backend, Compliance
 from asterisk_logs.geometry import UPPER_LEGS, RobotModel
 from sim.backend import SimBackend
-from sim.experiment import in_u
+from sim.experiment import in_u, rung_offsets
 from sim.mjcf import Scene
 from sim.servo import RAD_PER_COUNT, ServoModel
 
@@ -124,24 +124,24 @@ def test_truth_locates_each_rung_in_its_hook(model: RobotModel) -> None:
     (loaded hooks) and the mouth (the unloaded 0, 2, 4); the offsets follow the body."""
     b = _backend(model)
     _hang(b, 0.5)
-    truth = b.truth()
+    offset, nearest = rung_offsets(b.scene, b.truth())
     lower = b.scene.lower_rung
     expected = [lower + 1 if leg in UPPER_LEGS else lower for leg in range(6)]
-    assert truth.nearest_rung.tolist() == expected
-    along, across = truth.rung_offset.T
+    assert nearest.tolist() == expected
+    along, across = offset.T
     gap, tol = b.scene.hook.gap_m, 0.0015
     loaded = [1, 3, 5]
     assert np.all(np.abs(across[loaded]) <= gap + tol), across
     assert np.all(along[loaded] == pytest.approx(gap, abs=tol)), along  # pressed on the base
     assert np.all(np.abs(across) < 0.006), across  # in the channel: a prong's axis is 11.85 mm
     assert np.all((along <= gap + tol) & (along > -0.0085)), along  # base to mouth
-    assert in_u(b.scene, truth.rung_offset).all()
+    assert in_u(b.scene, offset).all()
     b.data.qpos[2] += 0.03  # the body 30 mm up: every rung now lies below its hook's U
     mujoco.mj_forward(b.model, b.data)
-    lifted = b.truth()
-    moved = np.hypot(*(lifted.rung_offset - truth.rung_offset).T)
+    lifted = rung_offsets(b.scene, b.truth())[0]
+    moved = np.hypot(*(lifted - offset).T)
     assert moved == pytest.approx(np.full(6, 0.03), abs=1e-4)
-    assert not in_u(b.scene, lifted.rung_offset).any()
+    assert not in_u(b.scene, lifted).any()
 
 
 def test_in_u_tells_a_seated_hook_from_one_beside_its_rung(model: RobotModel) -> None:

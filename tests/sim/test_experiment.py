@@ -154,10 +154,16 @@ def test_a_hook_beside_its_rung_is_not_seated(model: RobotModel) -> None:
     scene = Scene(model, ServoModel(model.stall_torque_nm))
     expected = [scene.lower_rung + 1 + (1 if leg in UPPER_LEGS else 0) for leg in range(6)]
 
+    rung_z = scene.rung_heights_m()
+    rungs = np.array([(model.ladder.body_distance_m, rung_z[k]) for k in expected])
+
     def truth(offsets: np.ndarray) -> Truth:
+        """Each hook's U opens along -x (its base towards +x): along = x, across = z."""
         zero = np.zeros((6, 3))
+        centre = rungs - offsets
+        base = centre + np.array([0.01, 0.0])
         hooks = np.array(expected)
-        return Truth(0, np.zeros(3), np.array([1.0, 0, 0, 0]), zero, hooks, 0.0, offsets, hooks)
+        return Truth(0, np.zeros(3), np.array([1.0, 0, 0, 0]), zero, hooks, 0.0, centre, base)
 
     seated = np.tile([0.0025, 0.0], (6, 1))
     beside = seated.copy()
