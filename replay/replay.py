@@ -300,12 +300,17 @@ def _forced(inputs: ReplayInputs, ctl: Controller) -> _Replayed:
         s_d = inputs.values[1:, 72:84].reshape(-1, 6, 2)
         # In blocks that stay in the CPU caches: the elementwise passes are memory bound.
         args = (inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:], p, s_d)
+        since = inputs.tick[1:].astype(np.float64)  # samples since the reset at tick 0
         full = np.empty((n, STATE_SIZE + 2))
         full[0, :STATE_SIZE] = first.values
         full[0, STATE_SIZE:] = (first.e_zsum, first.z_ref)
         for i in range(0, n - 1, FORCED_BLOCK):
             block = slice(i, i + FORCED_BLOCK)
-            forced(*(a[block] for a in args), out=full[1 + i : 1 + i + FORCED_BLOCK])
+            forced(
+                *(a[block] for a in args),
+                out=full[1 + i : 1 + i + FORCED_BLOCK],
+                since_reset=since[block],
+            )
         values, e_zsum, z_ref = full[:, :STATE_SIZE], full[:, STATE_SIZE], full[:, STATE_SIZE + 1]
         return values, e_zsum, z_ref, None, None
     # A controller without a vectorised path: restore and step each tick.

@@ -2,8 +2,8 @@
 
 Subclasses implement :meth:`FootSpaceController.update`, which turns one tick's measurement into
 new commanded foot positions; this class does the kinematics around it (paper IV-C steps 2, 3, 5
-and 9) and keeps the only memory a controller has: the commanded foot positions p_d and the
-reference height z_ref.
+and 9) and keeps the only memory a controller has: the commanded foot positions p_d, the
+reference height z_ref, and since its reset the feet's x then and the samples counted.
 """
 
 from __future__ import annotations
@@ -58,6 +58,11 @@ class Measurement:
     s_d: FloatArray
     p_dx: FloatArray
     p_dz: FloatArray
+    #: The controller's memory of its start: each foot's x at :meth:`FootSpaceController.reset`
+    #: [m] and the samples since (scalar, or (T,) for T ticks). None: no start is known, and
+    #: eqs. (8)/(9) run as printed (``d_ramp``, ``x_follow`` of the proposed method).
+    p_x0: FloatArray | None = None
+    since_reset: FloatArray | float = math.inf
 
 
 class TickUpdate(NamedTuple):
@@ -117,6 +122,8 @@ class FootSpaceController:
         self.body_distance_m = model.ladder.body_distance_m
         #: Commanded foot positions (18 floats, leg-major); empty until reset.
         self._p_d_flat: Flat = []
+        #: Each foot's measured x at the first step after the last reset [m].
+        self._p_x0: Flat = []
         self._z_ref = 0.0
         #: Use :meth:`fused_update` (floats) when the class offers one; False forces the
         #: overridable numpy methods (the tests compare the two).
@@ -147,6 +154,7 @@ class FootSpaceController:
         p = self._k.forward(q)
         held = p if q_commanded is None else self._k.forward(np.asarray(q_commanded, np.float64))
         self._p_d_flat = held.ravel().tolist()
+        self._p_x0 = []  # the first step's measured feet
         self._z_ref = self.initial_reference(p)
         self._tick = 0
         self._state = None
@@ -155,8 +163,27 @@ class FootSpaceController:
         """Reference height z_ref at reset [m] (the previous method overrides it)."""
         return 0.0
 
-    def restore(self, state: ControllerState) -> None:
-        """Continue as if ``state`` had been the last step (forced replay)."""
+    @property
+    def needs_start(self) -> bool:
+        """Whether :meth:`update` uses the feet's x at the start (``Measurement.p_x0``)."""
+        return False
+
+    def restore(self, state: ControllerState, start: ControllerState | None = None) -> None:
+        """Continue as if ``state`` had been the last step (forced replay).
+
+        ``start``: the record of the first step after the reset (tick 0), whose measured feet
+        the controller keeps (:attr:`needs_start`); without it, those of this controller's last
+        run (a forced replay steps tick 0 first, then restores).
+        """
+        if start is not None:
+            self._p_x0 = np.asarray(start.p, dtype=np.float64)[:, 0].tolist()
+        elif state.tick == 0:
+            self._p_x0 = np.asarray(state.p, dtype=np.float64)[:, 0].tolist()
+        elif self.needs_start and not self._p_x0:
+            raise ValueError(
+                f"{self.name} restored at tick {state.tick} without its start: pass "
+                "start=the record of tick 0 (eqs. (8)/(9) use the feet's x then)"
+            )
         self._p_d_flat = np.asarray(state.p_d, dtype=np.float64).ravel().tolist()
         self._z_ref = float(state.z_ref)
         self._tick = int(state.tick) + 1
@@ -220,6 +247,8 @@ class FootSpaceController:
         tk = self._k.tick
         # IV-C steps 2, 3, 5: foot positions, errors and supporting directions from the angles.
         feet, support = tk.forward(q_flat)
+        if self._tick == 0:
+            self._p_x0 = feet[0::3]
         p_d = self._p_d_flat
         # The paper's error: commanded minus measured (eq. (11) writes it p_d - p).
         e = list(map(operator.sub, p_d, feet))
@@ -274,6 +303,7 @@ class FootSpaceController:
         p: FloatArray | None = None,
         s_d: FloatArray | None = None,
         out: FloatArray | None = None,
+        since_reset: FloatArray | None = None,
     ) -> FloatArray:
         """Forced replay, vectorised: the one-step response to many logged situations at once.
 
@@ -281,7 +311,9 @@ class FootSpaceController:
         (T, 6, 3), reference ``z_ref_prev`` (T,)) is given the measured angles ``q`` (T, 6, 3) and
         ``d_move`` (T,). ``p`` (T, 6, 3) and ``s_d`` (T, 6, 2), the measured feet and supporting
         directions, are computed from ``q`` unless given (replay passes the logged ones: the same
-        model and angles). Returns (T, STATE_SIZE + 2): the state buffers in STATE_LAYOUT order,
+        model and angles). ``since_reset`` (T,): each tick's samples since the controller's
+        last :meth:`reset` (its logged tick; None: long after it), whose feet's x it keeps.
+        Returns (T, STATE_SIZE + 2): the state buffers in STATE_LAYOUT order,
         then e_zsum and z_ref (written into ``out`` if given). The same step methods as
         :meth:`step`, on arrays; the IK is numpy's (last-bit differences from the float path).
         """
@@ -301,6 +333,8 @@ class FootSpaceController:
             s_d=s_d,
             p_dx=c(p_d_prev[..., 0]),
             p_dz=c(p_d_prev[..., 2]),
+            p_x0=np.array(self._p_x0) if self._p_x0 else None,
+            since_reset=math.inf if since_reset is None else np.asarray(since_reset, np.float64),
         )
         z_ref = z_ref_prev + d_move
         u = self.update(m, d_move, z_ref)
@@ -341,6 +375,8 @@ class FootSpaceController:
             s_d=np.array(support).reshape(N_LEGS, 2),
             p_dx=pd[:, 0],
             p_dz=pd[:, 2],
+            p_x0=np.array(self._p_x0),
+            since_reset=float(self._tick),
         )
         u = self.update(m, d_move, z_ref)
 

@@ -8,6 +8,7 @@ Each step is a method a subclass can override: :meth:`support_flags` (IV-B, Fig.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -32,6 +33,9 @@ __all__ = ["ForceDistributionController", "ProposedParams"]
 _PAPER = "paper IV-D"
 #: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
 X_FALLBACK_TIE = 0.05
+#: x_follow: a U is horizontal (x along it) where |s_dx| is at least this (60 deg from vertical,
+#: as the gait's hold law).
+HORIZONTAL_U = 0.5
 #: The step methods :meth:`ForceDistributionController.fused_update` transcribes: overriding
 #: any of them makes the controller use them (numpy) instead.
 STEP_METHODS = (
@@ -92,8 +96,32 @@ class ProposedParams(ControllerParams):
         "(leg 3 at the end of a 340 mm lift: 100 mm, its servos at stall); 0 = eq. (8) as printed",
     )
 
-    #: Logs recorded before ``x_limit`` existed ran eq. (8) as printed.
-    legacy: ClassVar[dict[str, float]] = {"x_limit": 0.0}
+    d_ramp: float = param(
+        200.0,
+        "samples",
+        "ours, not in the paper: eq. (8) aims each foot at its x when the controller started "
+        "plus this fraction of the way to d: (samples since the start) / d_ramp, up to 1; 200 = "
+        "IV-D's still samples, in which the forces converge on the spot. Taking over from a gait, "
+        "the feet sit up to 19 mm from d (at 340 mm the upper ones 11 mm short, the lower 7 mm "
+        "past), and d from the first sample lurched the body 26 mm towards the ladder, sliding "
+        "legs 2 and 4 off the lower rung (docs/gait.md); 0 = d from the first sample, as printed",
+    )
+    x_follow: float = param(
+        1.0,
+        "1",
+        "ours, reading IV-C's 'bringing the foot position close to the average position of the "
+        "supporting leg' for hooks: 1 = eq. (9) for a foot whose U is horizontal (|s_dx| >= 0.5: "
+        "x runs along the U) aims at its x at the start moved by the supporting legs' mean x "
+        "displacement since, not at their mean x. Hooks on one rung hold it at different x (each "
+        "U's centre lies on the other side of the rung from its base, and a yawed body shifts "
+        "them by y tan(yaw)): 9 mm between legs 2 and 3 at 340 mm, which the printed average "
+        "slides along leg 2's U towards its mouth. A vertical U (x across it) keeps the printed "
+        "average: the displacement there pressed hooks onto a prong at 245-255 mm; 0 = as printed",
+    )
+
+    #: Logs recorded before ``x_limit``, ``d_ramp`` and ``x_follow`` existed ran eqs. (8)/(9)
+    #: as printed.
+    legacy: ClassVar[dict[str, float]] = {"x_limit": 0.0, "d_ramp": 0.0, "x_follow": 0.0}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -105,6 +133,12 @@ class ProposedParams(ControllerParams):
             raise ParameterError(f"x_fallback = {self.x_fallback}", "give 1 (on) or 0 (off)")
         if self.x_limit not in (0.0, 1.0):
             raise ParameterError(f"x_limit = {self.x_limit}", "give 1 (on) or 0 (off)")
+        if self.x_follow not in (0.0, 1.0):
+            raise ParameterError(f"x_follow = {self.x_follow}", "give 1 (on) or 0 (off)")
+        if not (self.d_ramp >= 0 and math.isfinite(self.d_ramp)):
+            raise ParameterError(
+                f"d_ramp = {self.d_ramp} samples", "give 0 (d at once) or more (default 200)"
+            )
 
 
 class _Constants:
@@ -164,6 +198,11 @@ class ForceDistributionController(FootSpaceController):
         self._fused_consts: tuple[Any, ...] = _float_params(self.p)
         self._group_index = [np.array(legs) for legs in self._group_legs]
         self._leg_groups = self._leg_group.tolist()
+
+    @property
+    def needs_start(self) -> bool:
+        """``d_ramp`` and ``x_follow`` use the feet's x at the start."""
+        return self.p.d_ramp > 0 or bool(self.p.x_follow)
 
     def _constants(self) -> _Constants:
         """The 0-d parameter copies, rebuilt if ``p`` or the body distance was replaced."""
@@ -248,11 +287,21 @@ class ForceDistributionController(FootSpaceController):
         return np.where(support, eq6, eq7)
 
     def x_command(self, m: Measurement, s_x: FloatArray, p_ave_x: FloatArray) -> FloatArray:
-        """Eq. (8) for legs with s_x = 1 (limited to an error of r: ``x_limit``), eq. (9) for
-        the others."""
+        """Eq. (8) for legs with s_x = 1 (limited to an error of r: ``x_limit``; its target
+        ramped from the start to d: ``d_ramp``), eq. (9) for the others (a horizontal U's foot
+        following the supporting legs' displacement: ``x_follow``)."""
         c = self._constants()
+        d: FloatArray = c.body_distance
+        ramp, x0 = self.p.d_ramp, m.p_x0
+        if ramp > 0 and x0 is not None:
+            frac = np.asarray(m.since_reset / ramp)[..., None]
+            d = np.where(frac >= 1.0, d, x0 + (d - x0) * frac)
+        if self.p.x_follow and x0 is not None:
+            _, moved = self.group_average(m.p_x - x0, s_x)
+            horizontal = np.abs(m.s_d[..., 0]) >= HORIZONTAL_U
+            p_ave_x = np.where(horizontal, x0 + moved, p_ave_x)
         # eq8 = p_dx + K1x (d - p_x)
-        eq8 = np.subtract(c.body_distance, m.p_x)
+        eq8 = np.subtract(d, m.p_x)
         eq8 *= c.K1x
         eq8 += m.p_dx
         if self.p.x_limit:
@@ -297,6 +346,23 @@ class ForceDistributionController(FootSpaceController):
                     if sc >= best - X_FALLBACK_TIE:
                         s_x[i] = 1.0
 
+    def _x_targets(
+        self, p_x: list[float], support: Flat, s_x: list[float], ave_x: list[float]
+    ) -> tuple[list[float], list[float]]:
+        """Each leg's target x in eq. (8) (``d_ramp``) and in eq. (9) (``x_follow``), on floats,
+        as :meth:`x_command`."""
+        p, x0, groups = self.p, self._p_x0, self._leg_groups
+        follow = [ave_x[g] for g in groups]
+        if p.x_follow and x0:
+            moved = self.group_means(list(map(operator.sub, p_x, x0)), s_x)
+            for i, (sdx, g) in enumerate(zip(support[0::2], groups, strict=True)):
+                if abs(sdx) >= HORIZONTAL_U:
+                    follow[i] = x0[i] + moved[g]
+        d = self.body_distance_m
+        frac = self._tick / p.d_ramp if p.d_ramp > 0 and x0 else 1.0
+        aims = [a + (d - a) * frac for a in x0] if frac < 1.0 else [d] * len(groups)
+        return aims, follow
+
     def fused_update(
         self, feet: Flat, support: Flat, e: Flat, p_d: Flat, d_move: float
     ) -> TickUpdate | None:
@@ -336,16 +402,28 @@ class ForceDistributionController(FootSpaceController):
         ave_x = self.group_means(p_x, s_x)
         ave_z = self.group_means(p_z, s_z)
         groups = self._leg_groups
+        aims, follow = self._x_targets(p_x, support, s_x, ave_x)
         # Eqs. (6)/(7) (z_command).
         total = sum([f for f, sz in zip(f_m, s_z, strict=True) if sz > 0.0])
         # Every supporting leg at its error limit (total = 0): equal shares, as z_command.
         equal = 1.0 / max(sum(sz > 0.0 for sz in s_z), 1) if total <= 0 else 0.0
-        d = self.body_distance_m
         limit, r = p.x_limit, p.r
         p_dx: list[float] = []
         p_dz: list[float] = []
-        for sx, sz, fm, ex, ez, px, pz, pdx, pdz, g in zip(
-            s_x, s_z, f_m, e_x, e_z, p_x, p_z, p_d[0::3], p_d[2::3], groups, strict=True
+        for sx, sz, fm, ex, ez, px, pz, pdx, pdz, g, aim, fol in zip(
+            s_x,
+            s_z,
+            f_m,
+            e_x,
+            e_z,
+            p_x,
+            p_z,
+            p_d[0::3],
+            p_d[2::3],
+            groups,
+            aims,
+            follow,
+            strict=True,
         ):
             base = pdz + d_move
             if sz > 0.0:
@@ -355,7 +433,7 @@ class ForceDistributionController(FootSpaceController):
                 p_dz.append(((0.0 - ez) * k2z + base) + (ave_z[g] - pz) * k3z)
             # Eqs. (8)/(9) (x_command).
             if sx > 0.0:
-                new = (d - px) * k1x + pdx
+                new = (aim - px) * k1x + pdx
                 if limit:  # as x_command: np.clip(new - px, -bound, bound) + px
                     ex_abs = -ex if ex < 0.0 else ex
                     bound = ex_abs if ex_abs > r else r
@@ -364,7 +442,7 @@ class ForceDistributionController(FootSpaceController):
                     new = px + dev
                 p_dx.append(new)
             else:
-                p_dx.append(((0.0 - ex) * k2x + pdx) + (ave_x[g] - px) * k3x)
+                p_dx.append(((0.0 - ex) * k2x + pdx) + (fol - px) * k3x)
         return TickUpdate(
             p_dx=p_dx,
             p_dz=p_dz,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import textwrap
 from pathlib import Path
 
@@ -95,7 +96,7 @@ def test_restore_continues_exactly(name: str) -> None:
         full.step(q, -0.001)
         states.append(full.state)
     resumed = make_controller(name, MODEL)
-    resumed.restore(states[19])
+    resumed.restore(states[19], start=states[0])
     for i in range(20, 40):
         resumed.step(qs[i], -0.001)
         assert resumed.state.identical(states[i]), f"tick {i} differs"
@@ -226,6 +227,78 @@ def test_eq8_moves_a_command_no_farther_than_r_from_its_foot(x_limit: float) -> 
         np.testing.assert_array_equal(p_dx, printed)
     with pytest.raises(ParameterError, match="x_limit"):
         ProposedParams(x_limit=0.5)
+
+
+@pytest.mark.parametrize("d_ramp", [200.0, 0.0])
+def test_eq8_aims_from_the_feet_at_the_start_to_d_over_d_ramp(d_ramp: float) -> None:
+    """d_ramp: eq. (8)'s target goes from each foot's x at the start to d in d_ramp samples,
+    then is d exactly; on one tick and on many at once. 0: d from the first sample."""
+    ctl = ForceDistributionController(MODEL, ProposedParams(x_limit=0.0, d_ramp=d_ramp))
+    m = _measurement(np.random.default_rng(9))
+    x0 = m.p_x - np.linspace(-0.012, 0.012, 6)
+    d = MODEL.ladder.body_distance_m
+    printed = m.p_dx + 0.1 * (d - m.p_x)
+    for since in (0.0, 50.0, 199.0, 200.0, 1e9):
+        p_dx = ctl.x_command(dataclasses.replace(m, p_x0=x0, since_reset=since), np.ones(6), m.p_x)
+        frac = min(1.0, since / d_ramp) if d_ramp else 1.0
+        aim = x0 + (d - x0) * frac
+        np.testing.assert_allclose(p_dx, m.p_dx + 0.1 * (aim - m.p_x), rtol=0, atol=1e-15)
+        if frac == 1.0:
+            np.testing.assert_array_equal(p_dx, printed)
+        else:
+            assert np.abs(p_dx - printed).max() > 1e-7
+    many = dataclasses.replace(
+        m,
+        **{k: np.stack([getattr(m, k)] * 3) for k in ("p_x", "p_y", "p_z", "e_x", "e_z", "p_dx")},
+        p_dz=np.stack([m.p_dz] * 3),
+        s_d=np.stack([m.s_d] * 3),
+        p_x0=x0,
+        since_reset=np.array([0.0, 100.0, 300.0]),
+    )
+    rows = ctl.x_command(many, np.ones((3, 6)), many.p_x)
+    for row, since in zip(rows, (0.0, 100.0, 300.0), strict=True):
+        one = ctl.x_command(dataclasses.replace(m, p_x0=x0, since_reset=since), np.ones(6), m.p_x)
+        np.testing.assert_array_equal(row, one)
+    for bad in (-1.0, math.inf):
+        with pytest.raises(ParameterError, match="d_ramp"):
+            ProposedParams(d_ramp=bad)
+
+
+@pytest.mark.parametrize("x_follow", [1.0, 0.0])
+def test_eq9_moves_a_horizontal_hook_with_the_supporting_legs(x_follow: float) -> None:
+    """x_follow: a non-supporting foot whose U is horizontal (|s_dx| >= 0.5) aims at its x at
+    the start moved by its group's supporting legs' mean displacement since; a vertical U's
+    foot, and every foot with x_follow = 0, at the supporting legs' mean x (eq. (9))."""
+    p = ProposedParams(K2x=0.3, K3x=0.15, x_follow=x_follow)
+    ctl = ForceDistributionController(MODEL, p)
+    m = _measurement(np.random.default_rng(13))
+    s_d = np.array([[0.2, 0.98], [0.2, 0.98], [1.0, 0.0], [-0.9, 0.44], [0.6, -0.8], [-0.4, 0.9]])
+    x0 = m.p_x + np.array([0.004, -0.006, 0.009, -0.002, 0.003, 0.001])
+    m = dataclasses.replace(m, s_d=s_d, p_x0=x0, since_reset=30.0)
+    s_x = np.array([1.0, 0.0, 0.0, 1.0, 0.0, 1.0])  # upper: 0, 5 support x; lower: 3
+    _, p_ave_x, _ = ctl.average_positions(m, s_x, np.ones(6))
+    p_dx = ctl.x_command(m, s_x, p_ave_x)
+    moved_lower = m.p_x[3] - x0[3]
+    aims = {1: m.p_x[[0, 5]].mean(), 2: x0[2] + moved_lower, 4: x0[4] + moved_lower}
+    if not x_follow:
+        aims[2] = aims[4] = m.p_x[3]
+    for leg, aim in aims.items():
+        expect = m.p_dx[leg] + 0.3 * (0 - m.e_x[leg]) + 0.15 * (aim - m.p_x[leg])
+        assert p_dx[leg] == pytest.approx(expect, abs=1e-15), leg
+    with pytest.raises(ParameterError, match="x_follow"):
+        ProposedParams(x_follow=0.5)
+
+
+def test_a_controller_that_uses_its_start_is_not_restored_without_it() -> None:
+    """Restoring a fresh proposed controller mid-run needs the record of tick 0; the previous
+    method, and the proposed one with eqs. (8)/(9) as printed, do not."""
+    states = _noisy_run(ForceDistributionController(MODEL), 25)
+    with pytest.raises(ValueError, match="start=the record of tick 0"):
+        ForceDistributionController(MODEL).restore(states[19])
+    ForceDistributionController(MODEL).restore(states[0])  # tick 0 is its own start
+    printed = ForceDistributionController(MODEL, ProposedParams(d_ramp=0.0, x_follow=0.0))
+    printed.restore(states[19])
+    ThreeLegController(MODEL).restore(states[19])
 
 
 def test_proposed_supporting_legs_at_the_start_of_the_lift() -> None:

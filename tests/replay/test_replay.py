@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from asterisk_logs.cli import main
-from asterisk_logs.controllers import PreviousParams, make_controller
+from asterisk_logs.controllers import PreviousParams, ProposedParams, make_controller
 from asterisk_logs.gait.climb import ClimbGait
 from asterisk_logs.geometry import default_model
 from asterisk_logs.log import schema
@@ -172,6 +172,30 @@ def test_a_log_from_before_a_parameter_existed_replays_as_recorded(
     # A log of another controller replayed through this one gets today's default.
     ctl = build_controller(load_inputs(lift_log.path), "previous", {})
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
+
+
+def test_a_proposed_log_from_before_the_ramp_and_the_follow_replays_as_printed(
+    lift_log: RecordResult,
+) -> None:
+    """A proposed-method log without ``d_ramp``/``x_follow`` ran eqs. (8)/(9) as printed."""
+    inputs = load_inputs(lift_log.path)
+    assert inputs.params["d_ramp"] == 200.0 and inputs.params["x_follow"] == 1.0
+    ctl = build_controller(inputs, "proposed", {})
+    assert isinstance(ctl.params, ProposedParams) and ctl.params.d_ramp == 200.0
+    del inputs.params["d_ramp"], inputs.params["x_follow"]
+    ctl = build_controller(inputs, "proposed", {})
+    assert isinstance(ctl.params, ProposedParams)
+    assert ctl.params.d_ramp == 0.0 and ctl.params.x_follow == 0.0
+
+
+def test_forced_replay_knows_the_start_of_a_ramped_lift(lift_log: RecordResult) -> None:
+    """The lift log's 80 ticks all lie in eq. (8)'s ramp (d_ramp = 200): forced replay, which
+    restores each tick from the log, reproduces them with the feet's x at tick 0 and each
+    tick's samples since (as printed, eq. (8) aims elsewhere in these ticks)."""
+    r = replay(lift_log.path, mode="forced")
+    assert all(s["max_abs"] < 1e-12 for s in r.report["signals"].values())
+    printed = replay(lift_log.path, mode="forced", overrides={"d_ramp": "0", "x_follow": "0"})
+    assert printed.diff().abs().to_numpy().max() > 1e-6
 
 
 def test_gait_parameters_added_later_replay_as_the_log_ran() -> None:

@@ -71,6 +71,7 @@ def test_the_climb_is_deterministic(model: RobotModel, two_rungs: SimRun) -> Non
         ("proposed", 0.30),
         ("previous", 0.25),
         ("previous", 0.30),
+        ("proposed", 0.34),
         ("previous", 0.34),
     ],
 )
@@ -110,15 +111,14 @@ def test_three_rungs_with_realistic_servos_and_the_previous_method(model: RobotM
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: at l = 340 mm (the paper's limit) the proposed method's third cycle fails: "
-    "leg 1 strikes its next rung while swinging (docs/gait.md)",
-)
-def test_three_rungs_of_340_mm_with_the_proposed_method(model: RobotModel) -> None:
-    s = _climb(model, "proposed", 3, 0.34).summary
-    _criteria(s, 3, 0.34)
-    assert s["saturated_servo_max_fraction"] <= 0.05
+@pytest.mark.parametrize("printed", ["d_ramp", "x_follow"])
+def test_340_mm_takes_the_ramped_eq8_and_the_following_eq9(model: RobotModel, printed: str) -> None:
+    """With either of eq. (8)/(9) as printed the proposed method stops after two lifts at
+    340 mm: d from the first sample lurches the body 26 mm at the lift's start, the printed
+    average slides legs 2 and 4 along their U (docs/gait.md)."""
+    s = _climb(model, "proposed", 3, 0.34, overrides={printed: "0"}).summary
+    assert not s["fell"]
+    assert s["rungs_climbed"] == 2
 
 
 @pytest.mark.slow
