@@ -84,7 +84,7 @@ def _part(name: str, path: Path, rrlog_ticks: int, tmp: Path) -> dict[str, Any]:
         for _ in range(repeats):
             ctl = rp.build_controller(inputs, None, {})
             t0 = time.perf_counter()
-            values, _, _ = rp._free(inputs, ctl)
+            values = rp._free(inputs, ctl)[0]
             best = min(best, time.perf_counter() - t0)
         out["s"] = best
         out["identical"] = values.tobytes() == inputs.values.tobytes()

@@ -29,6 +29,11 @@ ROOT = Path(__file__).resolve().parents[1]
             {"runs", "host_floor"},
         ),
         (
+            "replay.py",
+            ["--minutes", "0.05", "--rrlog-ticks", "20"],
+            {"free_rtf", "free_identical", "forced_rtf", "view_ratio"},
+        ),
+        (
             "log_io.py",
             ["--minutes", "0.05", "--ros2-ticks", "20"],
             {"write_ratio", "load_ratio_vs_mcap_ros2", "load_ratio_vs_rosbags", "bytes_per_minute"},
