@@ -30,6 +30,7 @@ import pandas as pd
 
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SIZE, ControllerState
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import RobotModel, model_from_text
@@ -319,7 +320,10 @@ def _forced(inputs: ReplayInputs, ctl: Controller) -> _Replayed:
     z_ref = np.empty(n)
     values[0], e_zsum[0], z_ref[0] = first.values, first.e_zsum, first.z_ref
     for t in range(1, n):
-        ctl.restore(_state(inputs, t - 1))
+        if isinstance(ctl, FootSpaceController):  # it remembers its start (tick 0)
+            ctl.restore(_state(inputs, t - 1), start=first)
+        else:  # a user's Controller need not
+            ctl.restore(_state(inputs, t - 1))
         ctl.step(inputs.q[t], float(inputs.d_move[t]))
         values[t], e_zsum[t], z_ref[t] = ctl.state.values, ctl.state.e_zsum, ctl.state.z_ref
     return values, e_zsum, z_ref, None, None

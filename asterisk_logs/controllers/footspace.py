@@ -10,17 +10,23 @@ from __future__ import annotations
 
 import math
 import operator
-from dataclasses import dataclass
-from typing import ClassVar, NamedTuple
+from typing import ClassVar
 
 import numpy as np
 
 from asterisk_logs.analysis.forces import horizontal_forces
 from asterisk_logs.controllers.base import ControllerParams, ControllerState
+from asterisk_logs.controllers.measurement import (
+    Measurement,
+    TickUpdate,
+    Update,
+    force_margin_eq5,
+    leg_sum,
+)
 from asterisk_logs.controllers.state import STATE_SIZE
 from asterisk_logs.errors import MeasurementError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, UPPER_LEGS, RobotModel
-from asterisk_logs.kinematics import BoolArray, FloatArray, kinematics
+from asterisk_logs.kinematics import FloatArray, kinematics
 from asterisk_logs.legmath import Flat, all_finite
 
 __all__ = [
@@ -33,69 +39,12 @@ __all__ = [
 ]
 
 
-def force_margin_eq5(s_z: FloatArray, e_x: FloatArray, r_sq: FloatArray | float) -> FloatArray:
-    """Eq. (5): f_m = s_z √(r² − e_x²), 0 once |e_x| reaches r (elementwise, any shape)."""
-    f_m = np.multiply(e_x, e_x)
-    np.subtract(r_sq, f_m, out=f_m)
-    np.maximum(f_m, 0.0, out=f_m)
-    np.sqrt(f_m, out=f_m)
-    f_m *= s_z
-    return f_m
-
-
-@dataclass(frozen=True, eq=False, slots=True)
-class Measurement:
-    """One tick's measured quantities (body frame, per leg (6,) component arrays) [m].
-
-    ``e_x``, ``e_z``: the paper's position errors, commanded minus measured (p_d - p).
-    """
-
-    p_x: FloatArray
-    p_y: FloatArray
-    p_z: FloatArray
-    e_x: FloatArray
-    e_z: FloatArray
-    s_d: FloatArray
-    p_dx: FloatArray
-    p_dz: FloatArray
-    #: The controller's memory of its start: each foot's x at :meth:`FootSpaceController.reset`
-    #: [m] and the samples since (scalar, or (T,) for T ticks). None: no start is known, and
-    #: eqs. (8)/(9) run as printed (``d_ramp``, ``x_follow`` of the proposed method).
-    p_x0: FloatArray | None = None
-    since_reset: FloatArray | float = math.inf
-
-
-class TickUpdate(NamedTuple):
-    """:class:`Update` as Python floats: (6,) lists, p_ave flat as [x_up, z_up, x_low, z_low]."""
-
-    p_dx: list[float]
-    p_dz: list[float]
-    s_x: list[float]
-    s_z: list[float]
-    f_m: list[float]
-    e_zsum: float
-    p_ave: list[float]
-
-
 def _first_bad(values: Flat) -> str:
     """Name the first non-finite value of a flat (6 x 3) tick: 'leg 2 [1] = nan'."""
     for i, v in enumerate(values):
         if not math.isfinite(v):
             return f"leg {i // 3} [{i % 3}] = {v}"
     return "values so large that their sum overflows"
-
-
-@dataclass(frozen=True, eq=False, slots=True)
-class Update:
-    """New commanded foot positions and the internals that produced them."""
-
-    p_dx: FloatArray
-    p_dz: FloatArray
-    s_x: FloatArray
-    s_z: FloatArray
-    f_m: FloatArray
-    e_zsum: FloatArray | float
-    p_ave: FloatArray
 
 
 class FootSpaceController:
@@ -172,18 +121,22 @@ class FootSpaceController:
         """Continue as if ``state`` had been the last step (forced replay).
 
         ``start``: the record of the first step after the reset (tick 0), whose measured feet
-        the controller keeps (:attr:`needs_start`); without it, those of this controller's last
-        run (a forced replay steps tick 0 first, then restores).
+        the controller keeps; required after tick 0 by a controller that uses them
+        (:attr:`needs_start`), never taken from an earlier run.
         """
+        if start is None and state.tick == 0:
+            start = state
         if start is not None:
+            if start.tick != 0:
+                raise ValueError(f"start is the record of tick {start.tick}: pass that of tick 0")
             self._p_x0 = np.asarray(start.p, dtype=np.float64)[:, 0].tolist()
-        elif state.tick == 0:
-            self._p_x0 = np.asarray(state.p, dtype=np.float64)[:, 0].tolist()
-        elif self.needs_start and not self._p_x0:
+        elif self.needs_start:
             raise ValueError(
                 f"{self.name} restored at tick {state.tick} without its start: pass "
                 "start=the record of tick 0 (eqs. (8)/(9) use the feet's x then)"
             )
+        else:
+            self._p_x0 = []
         self._p_d_flat = np.asarray(state.p_d, dtype=np.float64).ravel().tolist()
         self._z_ref = float(state.z_ref)
         self._tick = int(state.tick) + 1
@@ -317,6 +270,11 @@ class FootSpaceController:
         then e_zsum and z_ref (written into ``out`` if given). The same step methods as
         :meth:`step`, on arrays; the IK is numpy's (last-bit differences from the float path).
         """
+        if self.needs_start and (since_reset is None or not self._p_x0):
+            raise ValueError(
+                f"{self.name}: forced() needs the start: step tick 0 after reset() first, and "
+                "pass since_reset (each row's logged tick)"
+            )
         k = self._k
         q = np.asarray(q, dtype=np.float64)
         if p is None or s_d is None:
@@ -375,7 +333,7 @@ class FootSpaceController:
             s_d=np.array(support).reshape(N_LEGS, 2),
             p_dx=pd[:, 0],
             p_dz=pd[:, 2],
-            p_x0=np.array(self._p_x0),
+            p_x0=np.array(self._p_x0) if self._p_x0 else None,
             since_reset=float(self._tick),
         )
         u = self.update(m, d_move, z_ref)
@@ -425,24 +383,3 @@ class FootSpaceController:
             chosen = [values[i] for i in legs if weights[i] > 0] or [values[i] for i in legs]
             means.append(sum(chosen) / len(chosen))
         return means
-
-
-def leg_sum(values: FloatArray, where: BoolArray | None = None) -> FloatArray:
-    """Sum over the last axis in order, ((v0 + v1) + v2) + ... (masked terms count as 0).
-
-    Written out, not ``np.sum`` (pairwise) or ``math.fsum``: the step's float path adds in the
-    same order, so the float, numpy and vectorised paths give the same bits.
-    """
-    if values.ndim == 1:  # one tick: the same sum on floats
-        items = (
-            values.tolist()
-            if where is None
-            else [x if w else 0.0 for x, w in zip(values.tolist(), where.tolist(), strict=True)]
-        )
-        return np.float64(sum(items[1:], items[0]))  # type: ignore[return-value]
-    v = values if where is None else np.where(where, values, 0.0)
-    total = v[..., 0]
-    for i in range(1, v.shape[-1]):
-        total = total + v[..., i]
-    out: FloatArray = np.asarray(total)
-    return out

@@ -290,15 +290,56 @@ def test_eq9_moves_a_horizontal_hook_with_the_supporting_legs(x_follow: float) -
 
 
 def test_a_controller_that_uses_its_start_is_not_restored_without_it() -> None:
-    """Restoring a fresh proposed controller mid-run needs the record of tick 0; the previous
-    method, and the proposed one with eqs. (8)/(9) as printed, do not."""
+    """Restoring the proposed controller mid-run needs the record of tick 0, even after a run
+    of its own (never an earlier run's start); the previous method, and the proposed one with
+    eqs. (8)/(9) as printed, do not."""
     states = _noisy_run(ForceDistributionController(MODEL), 25)
-    with pytest.raises(ValueError, match="start=the record of tick 0"):
-        ForceDistributionController(MODEL).restore(states[19])
+    other = _noisy_run(ForceDistributionController(MODEL), 25, seed=4)
+    used = ForceDistributionController(MODEL)
+    _noisy_run(used, 10, seed=4)
+    for ctl in (ForceDistributionController(MODEL), used):
+        with pytest.raises(ValueError, match="start=the record of tick 0"):
+            ctl.restore(states[19])
+    with pytest.raises(ValueError, match="record of tick 5"):
+        used.restore(states[19], start=states[5])
+    used.restore(states[19], start=states[0])
+    fresh = ForceDistributionController(MODEL)
+    fresh.restore(states[19], start=states[0])
+    q = Q0 + 0.002
+    assert used.step(q, -0.001).tobytes() == fresh.step(q, -0.001).tobytes()
     ForceDistributionController(MODEL).restore(states[0])  # tick 0 is its own start
+    assert not other[19].identical(states[19])
     printed = ForceDistributionController(MODEL, ProposedParams(d_ramp=0.0, x_follow=0.0))
     printed.restore(states[19])
+    numpy_path = ForceDistributionController(MODEL, ProposedParams(d_ramp=0.0, x_follow=0.0))
+    numpy_path.fused = False
+    numpy_path.restore(states[19])
+    np.testing.assert_array_equal(printed.step(q, -0.001), numpy_path.step(q, -0.001))
     ThreeLegController(MODEL).restore(states[19])
+
+
+def test_forced_needs_the_start_and_matches_the_steps_across_the_ramp() -> None:
+    """forced() (vectorised) over 400 recorded ticks, in eq. (8)'s ramp and past it, answers
+    each tick as the step did; without a start (reset, no step) or since_reset it refuses."""
+    rng = np.random.default_rng(21)
+    qs = Q0 + rng.normal(0.0, 0.002, (400, 6, 3))
+    d_move = np.where(np.arange(400) < 200, 0.0, -0.001)
+    ctl = ForceDistributionController(MODEL)
+    ctl.reset(qs[0])
+    states = []
+    for q, dm in zip(qs, d_move, strict=True):
+        ctl.step(q, float(dm))
+        states.append(ctl.state)
+    p_d = np.array([s.p_d for s in states])
+    z_ref = np.array([s.z_ref for s in states])
+    args = (qs[1:], p_d[:-1], z_ref[:-1], d_move[1:])
+    out = ctl.forced(*args, since_reset=np.arange(1.0, 400.0))
+    np.testing.assert_allclose(out[:, 18:36].reshape(-1, 6, 3), p_d[1:], rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="since_reset"):
+        ctl.forced(*args)
+    ctl.reset(qs[0])
+    with pytest.raises(ValueError, match="step tick 0"):
+        ctl.forced(*args, since_reset=np.arange(1.0, 400.0))
 
 
 def test_proposed_supporting_legs_at_the_start_of_the_lift() -> None:
