@@ -33,10 +33,11 @@ from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SIZE, ControllerState
 from asterisk_logs.errors import AsteriskError
-from asterisk_logs.geometry import RobotModel, model_from_text
+from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import Log, _state_columns, open_log
+from asterisk_logs.log.model import recorded_model
 
 __all__ = ["ReplayError", "ReplayInputs", "ReplayResult", "load_inputs", "replay"]
 
@@ -78,7 +79,7 @@ def load_inputs(path: str | Path) -> ReplayInputs:
                 f"{path} has no {topic} channel", "replay needs a log written by asterisk record"
             )
     try:
-        model = model_from_text(log.attachment("geometry.toml").decode(), f"{path}:geometry.toml")
+        model = recorded_model(log)
     except KeyError as err:
         raise ReplayError(f"{path} has no geometry.toml attachment", "record it again") from err
     meta = log.metadata.get("controller", {})

@@ -19,9 +19,10 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
-from asterisk_logs.geometry import RobotModel, model_from_text
+from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
 from asterisk_logs.log.load import FIXED_SCHEMAS, Log
+from asterisk_logs.log.model import recorded_model
 from asterisk_logs.log.scan import LogFormatError
 from replay.gait_views import send_gait
 
@@ -104,7 +105,7 @@ def _frame(
 
 
 def _model(log: Log) -> RobotModel:
-    return model_from_text(log.attachment("geometry.toml").decode(), f"{log.path}:geometry.toml")
+    return recorded_model(log)
 
 
 _POSES: dict[tuple[int, bytes], tuple[FloatArray, FloatArray]] = {}

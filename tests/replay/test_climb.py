@@ -14,6 +14,8 @@ from asterisk_logs.controllers import make_controller
 from asterisk_logs.gait.climb import PHASES, ROLES
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.log.load import open_log
+from asterisk_logs.log.model import recorded_model
+from asterisk_logs.log.scan import LogFormatError
 from asterisk_logs.scenarios import prepare
 from recorder.record import RecordResult, record_sim
 from replay.replay import ReplayError, load_inputs, replay
@@ -25,6 +27,25 @@ def climb_log(model: RobotModel, tmp_path_factory: pytest.TempPathFactory) -> Re
     out = tmp_path_factory.mktemp("climb") / "climb.mcap"
     scenario, runner = prepare("climb", make_controller("proposed", model), 0.3, rungs=2)
     return record_sim(model, runner, "proposed", scenario, out)
+
+
+def test_a_climb_on_another_ladder_replays_on_that_ladder(
+    model: RobotModel, tmp_path: Path
+) -> None:
+    """The geometry file is attached, the run's ladder (``--l``) is in the robot_geometry
+    record: replay and the views use it, so a 250 mm lift replays bit for bit (the lift's
+    schedule and eq. (8)'s rung forces depend on the spacing). A damaged value is named."""
+    m = model.with_ladder(rung_spacing_m=0.25)
+    scenario, runner = prepare("climb", make_controller("proposed", m), 0.25, rungs=1)
+    path = record_sim(m, runner, "proposed", scenario, tmp_path / "l250.mcap").path
+    log = open_log(path)
+    assert recorded_model(log).ladder.rung_spacing_m == 0.25
+    assert load_inputs(path).model == m
+    result = replay(path)
+    assert result.report["identical"] and result.report["phases_and_roles_identical"]
+    log.metadata["robot_geometry"]["ladder.rung_spacing_m"] = "-1"
+    with pytest.raises(LogFormatError, match=r"ladder.rung_spacing_m = '-1'"):
+        recorded_model(log)
 
 
 def test_the_log_has_the_gait_phase_roles_and_events(climb_log: RecordResult) -> None:
