@@ -71,8 +71,9 @@ class ProposedParams(ControllerParams):
         "ours, not in the paper: eq. (8) aims each foot at its x at the controller's first "
         "sample plus this fraction of the way to d: (samples since) / d_ramp, up to 1; 200 = "
         "IV-D's still samples, in which the forces converge on the spot (the climbing gait's "
-        "still_ticks, also 200: change them together). Taking over from the gait at 340 mm, "
-        "the x-supporting feet sat 11 mm short of d (leg 0) and 7 mm past it (leg 3), and d "
+        "still_ticks, also 200: change them together). At the second lift of a 340 mm climb "
+        "with d_ramp = 0 the x-supporting feet sat 11 mm short of d (leg 0) and 7 mm past it "
+        "(leg 3), and d "
         "from the first sample lurched the body 26 mm towards the ladder, sliding legs 2 and 4 "
         "off the lower rung (docs/gait.md); 0 = d from the first sample, as printed",
     )
