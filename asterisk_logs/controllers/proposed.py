@@ -8,6 +8,7 @@ Each step is a method a subclass can override: :meth:`support_flags` (IV-B, Fig.
 from __future__ import annotations
 
 import math
+import operator
 from typing import Any, ClassVar
 
 import numpy as np
@@ -258,16 +259,10 @@ class ForceDistributionController(FootSpaceController):
             # Only eq. (9)'s legs (s_x = 0) use it, so the others need not be computed.
             sdx = support[0::2]
             legs = [i for i, sx in enumerate(s_x) if sx == 0.0 and abs(sdx[i]) >= HORIZONTAL_U]
-            moved: dict[int, float] = {}  # group -> its x supporters' mean displacement
-            for i in legs:
-                g = groups[i]
-                if g not in moved:  # as group_means on p_x - x0
-                    members = self._group_legs[g]
-                    chosen = [p_x[j] - x0[j] for j in members if s_x[j] > 0] or [
-                        p_x[j] - x0[j] for j in members
-                    ]
-                    moved[g] = sum(chosen) / len(chosen)
-                follow[i] = x0[i] + moved[g]
+            if legs:
+                moved = self.group_means(list(map(operator.sub, p_x, x0)), s_x)
+                for i in legs:
+                    follow[i] = x0[i] + moved[groups[i]]
         d = self.body_distance_m
         frac = self._tick / p.d_ramp if p.d_ramp > 0 and x0 else 1.0
         aims = [a + (d - a) * frac for a in x0] if frac < 1.0 else [d] * len(groups)
