@@ -11,8 +11,10 @@
   (see :func:`resimulate`).
 
 The controller's parameters start from those in the log (for names the new controller has), then
-``overrides`` apply. Nothing is executed from the log: the controller reference is only used
-when the user gives none, and it must resolve through the registry like any other.
+``overrides`` apply. Nothing is executed from the log: without a controller from the user, the
+log's reference must name a built-in controller (``proposed``, ``previous``); a log that names
+any other code is refused (its code is never imported), and the user gives the controller as
+``path/to/file.py:Class``: their choice and their file.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from asterisk_logs.controllers import make_controller
+from asterisk_logs.controllers import REGISTRY, NotBuiltinError, make_controller
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SIZE, ControllerState
@@ -126,9 +128,23 @@ def state_array(log: Log, topic: str = "/controller/state") -> np.ndarray:
 def build_controller(
     inputs: ReplayInputs, reference: str | None, overrides: dict[str, str]
 ) -> Controller:
-    """The replay controller: logged parameters it knows, then the user's overrides."""
-    ref = reference or inputs.controller_ref
-    probe = make_controller(ref, inputs.model)
+    """The replay controller: logged parameters it knows, then the user's overrides.
+
+    ``reference``: the user's choice (any registry reference); None or empty: the log's, which
+    must name a built-in controller (module docstring).
+    """
+    logged = not reference
+    ref = inputs.controller_ref if logged else str(reference)
+    try:
+        probe = make_controller(ref, inputs.model, builtin_only=logged)
+    except NotBuiltinError as err:
+        shown = ref if len(ref) <= 120 else ref[:117] + "..."
+        raise ReplayError(
+            f"{inputs.log.path} names controller {shown!r}, which is not built in "
+            f"({', '.join(REGISTRY)}); replay runs no code a log names",
+            "give the controller yourself: --controller path/to/file.py:Class "
+            "(or package.module:Class, proposed, previous)",
+        ) from err
     gait_meta = inputs.log.metadata.get("gait")
     gait_over: dict[str, str] = {}
     if gait_meta is not None:  # a climb: the gait's overrides are the user's gait names
@@ -141,7 +157,7 @@ def build_controller(
     # replayed through the controller that recorded it.
     base = type(probe.params).logged_values(inputs.params, ref == inputs.controller_ref)
     base.update(overrides)
-    ctl = make_controller(ref, inputs.model, base)
+    ctl = make_controller(ref, inputs.model, base, builtin_only=logged)
     if gait_meta is None:
         return ctl
     return climb_gait(ctl, gait_meta, gait_over)

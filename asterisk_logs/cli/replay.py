@@ -25,7 +25,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("log", help="MCAP log written by asterisk record")
     p.add_argument(
         "--controller",
-        help="proposed, previous, pkg.mod:Class or file.py:Class (default: the log's)",
+        help="proposed, previous, pkg.mod:Class or file.py:Class (default: the log's, if it is "
+        "built in: code a log names is never run)",
     )
     add_set_option(p)
     p.add_argument("--mode", choices=("free", "forced", "resim"), default="free")

@@ -12,7 +12,12 @@ from asterisk_logs.controllers.base import (
 from asterisk_logs.controllers.footspace import FootSpaceController, Measurement, Update
 from asterisk_logs.controllers.previous import PreviousParams, ThreeLegController
 from asterisk_logs.controllers.proposed import ForceDistributionController, ProposedParams
-from asterisk_logs.controllers.registry import REGISTRY, make_controller, resolve
+from asterisk_logs.controllers.registry import (
+    REGISTRY,
+    NotBuiltinError,
+    make_controller,
+    resolve,
+)
 
 __all__ = [
     "REGISTRY",
@@ -22,6 +27,7 @@ __all__ = [
     "FootSpaceController",
     "ForceDistributionController",
     "Measurement",
+    "NotBuiltinError",
     "PreviousParams",
     "ProposedParams",
     "ThreeLegController",

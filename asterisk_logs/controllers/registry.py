@@ -1,5 +1,10 @@
 """Controllers by name: ``proposed``, ``previous``, or a user class as ``pkg.mod:Class`` or
-``path/file.py:Class`` (looked up in a table, never chosen by if/elif)."""
+``path/file.py:Class`` (looked up in a table, never chosen by if/elif).
+
+A ``module:Class`` reference imports (runs) that code, so only a reference the user gave is
+resolved that way. A reference read from a log is data: ``builtin_only=True`` resolves it in
+:data:`REGISTRY` alone and refuses anything else (:class:`NotBuiltinError`) without importing.
+"""
 
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ from asterisk_logs.controllers.proposed import ForceDistributionController
 from asterisk_logs.errors import RegistryError
 from asterisk_logs.geometry import RobotModel
 
-__all__ = ["REGISTRY", "make_controller", "resolve"]
+__all__ = ["REGISTRY", "NotBuiltinError", "make_controller", "resolve"]
 
 REGISTRY: dict[str, type[Any]] = {
     ForceDistributionController.name: ForceDistributionController,
@@ -25,6 +30,17 @@ REGISTRY: dict[str, type[Any]] = {
 }
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _HINT = "use proposed, previous, package.module:Class or path/to/file.py:Class"
+
+
+class NotBuiltinError(RegistryError):
+    """A reference that must name a built-in controller (one read from a log) names another."""
+
+    def __init__(self, reference: str, fix: str = "") -> None:
+        self.reference = reference
+        super().__init__(
+            f"controller {reference!r} is not built in ({', '.join(REGISTRY)})",
+            fix or "give the controller's code yourself as path/to/file.py:Class",
+        )
 
 
 def _load_file(path_text: str) -> Any:
@@ -46,10 +62,17 @@ def _load_file(path_text: str) -> Any:
     return module
 
 
-def resolve(reference: str) -> type[Any]:
-    """Return the controller class for a registry name or a ``module:Class`` reference."""
+def resolve(reference: str, *, builtin_only: bool = False) -> type[Any]:
+    """Return the controller class for a registry name or a ``module:Class`` reference.
+
+    ``builtin_only``: the reference does not come from the user (a log's metadata): only a
+    :data:`REGISTRY` name resolves; anything else raises :class:`NotBuiltinError` and nothing is
+    imported or executed.
+    """
     if reference in REGISTRY:
         return REGISTRY[reference]
+    if builtin_only:
+        raise NotBuiltinError(reference)
     target, sep, cls_name = reference.rpartition(":")
     if not sep or not target or not _IDENT.match(cls_name):
         raise RegistryError(f"unknown controller {reference!r}", _HINT)
@@ -78,10 +101,17 @@ def resolve(reference: str) -> type[Any]:
 
 
 def make_controller(
-    reference: str, model: RobotModel, overrides: Mapping[str, float | str] | None = None
+    reference: str,
+    model: RobotModel,
+    overrides: Mapping[str, float | str] | None = None,
+    *,
+    builtin_only: bool = False,
 ) -> Controller:
-    """Build a controller by name with parameters overridden by name (``{"K1z": 0.2}``)."""
-    cls = resolve(reference)
+    """Build a controller by name with parameters overridden by name (``{"K1z": 0.2}``).
+
+    ``builtin_only``: see :func:`resolve` (for a reference read from a log).
+    """
+    cls = resolve(reference, builtin_only=builtin_only)
     params_type = getattr(cls, "params_type", None)
     if not (isinstance(params_type, type) and issubclass(params_type, ControllerParams)):
         raise RegistryError(
