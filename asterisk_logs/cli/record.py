@@ -65,7 +65,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
-        "--view", action="store_true", help="stream the views live to a Rerun viewer (spawned)"
+        "--view",
+        action="store_true",
+        help="stream the views live to a Rerun viewer (spawned, serving on 127.0.0.1)",
     )
     p.add_argument("--view-save", metavar="FILE.rrd", help="stream the live views to a file")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -92,13 +94,14 @@ def run(args: argparse.Namespace) -> int:
     if args.view or args.view_save:
         import rerun as rr  # noqa: PLC0415
 
+        from asterisk_logs.cli.view import stream_to_viewer  # noqa: PLC0415
         from replay.live import LiveView  # noqa: PLC0415
 
         rec = rr.RecordingStream("asterisk-logs")
         if args.view_save:
             rec.save(args.view_save)
         else:
-            rec.spawn()
+            stream_to_viewer(rec)  # the viewer serves on loopback only
         live = LiveView(rec, model, run=out.stem)
     observers = [o for o in (progress, live) if o is not None]
 
