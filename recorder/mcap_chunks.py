@@ -50,7 +50,8 @@ def _end(builder: RecordBuilder) -> bytes:
 
 
 class ChunkWriter:
-    """Write an MCAP file: chunked, zstd, chunk and summary CRCs, every index."""
+    """Write an MCAP file: chunked, zstd, chunk, attachment, data-section and summary CRCs,
+    every index."""
 
     def __init__(self, stream: BinaryIO, chunk_size: int = 1024 * 1024, level: int = 3) -> None:
         self._stream = stream
@@ -74,6 +75,12 @@ class ChunkWriter:
         self._attachments = 0
         self._metadata = 0
         self._sequence = 0
+        #: CRC-32 of every byte written so far: the data section's until DataEnd.
+        self._crc = 0
+
+    def _put(self, data: bytes) -> None:
+        self._stream.write(data)
+        self._crc = zlib.crc32(data, self._crc)
 
     # ------------------------------------------------------------ records
     def _write_record(self, record: object) -> tuple[int, int]:
@@ -82,7 +89,7 @@ class ChunkWriter:
         record.write(builder)  # type: ignore[attr-defined]
         data = _end(builder)
         offset = self._stream.tell()
-        self._stream.write(data)
+        self._put(data)
         return offset, len(data)
 
     def _to_chunk(self, record: object) -> None:
@@ -92,7 +99,7 @@ class ChunkWriter:
 
     def start(self, profile: str, library: str) -> None:
         """Magic and header."""
-        self._stream.write(MAGIC)
+        self._put(MAGIC)
         self._write_record(Header(profile=profile, library=library))
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -102,14 +109,20 @@ class ChunkWriter:
         self._to_chunk(schema)
         return schema.id
 
-    def register_channel(self, topic: str, message_encoding: str, schema_id: int) -> int:
-        """A channel (also written into the open chunk)."""
+    def register_channel(
+        self,
+        topic: str,
+        message_encoding: str,
+        schema_id: int,
+        metadata: dict[str, str] | None = None,
+    ) -> int:
+        """A channel (also written into the open chunk); ``schema_id`` 0: schemaless."""
         channel = Channel(
             id=len(self._channels) + 1,
             topic=topic,
             message_encoding=message_encoding,
             schema_id=schema_id,
-            metadata={},
+            metadata=dict(metadata or {}),
         )
         self._channels[channel.id] = channel
         self._to_chunk(channel)
@@ -150,15 +163,28 @@ class ChunkWriter:
         self._metadata_indexes.append(MetadataIndex(offset=offset, length=length, name=name))
         self._metadata += 1
 
-    def add_attachment(
-        self, create_time: int, log_time: int, name: str, media_type: str, data: bytes
+    def add_attachment(  # noqa: PLR0917 (the record's fields)
+        self,
+        create_time: int,
+        log_time: int,
+        name: str,
+        media_type: str,
+        data: bytes,
+        crc: bool = True,
     ) -> None:
-        """An attachment record (outside chunks, indexed)."""
+        """An attachment record (outside chunks, indexed); ``crc`` False stores CRC 0 ("not
+        available"), for bytes whose own CRC failed: a fresh CRC would certify them."""
         self.close_chunk()
         record = Attachment(
             create_time=create_time, log_time=log_time, name=name, media_type=media_type, data=data
         )
-        offset, length = self._write_record(record)
+        builder = RecordBuilder()
+        record.write(builder)
+        raw = _end(builder)
+        if not crc:
+            raw = raw[:-4] + bytes(4)
+        offset, length = self._stream.tell(), len(raw)
+        self._put(raw)
         self._attachment_indexes.append(
             AttachmentIndex(
                 offset=offset,
@@ -195,7 +221,7 @@ class ChunkWriter:
             offsets[channel_id] = index_start + builder.count
             MessageIndex(channel_id=channel_id, records=records).write(builder)
         index_data = _end(builder)
-        self._stream.write(index_data)
+        self._put(index_data)
         self._chunk_indexes.append(
             ChunkIndex(
                 message_start_time=chunk.message_start_time,
@@ -224,7 +250,8 @@ class ChunkWriter:
         """Last chunk, data end, summary (schemas, channels, statistics, indexes, offsets),
         footer with the summary CRC, magic."""
         self.close_chunk()
-        self._write_record(DataEnd(data_section_crc=0))
+        # The data section's CRC covers the magic and every record before DataEnd.
+        self._write_record(DataEnd(data_section_crc=self._crc))
         summary_start = self._stream.tell()
         builder = RecordBuilder()
         offsets: list[SummaryOffset] = []

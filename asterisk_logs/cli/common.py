@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from asterisk_logs.geometry import RobotModel, default_model, load_model
@@ -15,6 +16,7 @@ __all__ = [
     "add_set_option",
     "model_from_args",
     "print_json",
+    "refuse_overwrite",
     "table",
     "verb_parser",
 ]
@@ -34,6 +36,18 @@ def verb_parser(
         epilog=f"example:\n  {example}",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+
+
+def refuse_overwrite(path: Path, force: bool, option: str = "--out") -> None:
+    """Refuse ``path`` when it is a file or a non-empty directory, unless ``force``."""
+    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
+
+    if force or not path.exists():
+        return
+    if path.is_dir() and not any(path.iterdir()):
+        return
+    what = "a directory that is not empty" if path.is_dir() else "exists"
+    raise ParameterError(f"{path} {what}", f"choose another {option} or add --force")
 
 
 def add_geometry_option(parser: argparse.ArgumentParser) -> None:
@@ -73,7 +87,7 @@ def _cell(value: Any) -> str:
 def table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     """Format rows as a plain aligned text table."""
     cells = [[_cell(v) for v in row] for row in rows]
-    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(headers)]
+    widths = [max([len(h), *(len(r[i]) for r in cells)]) for i, h in enumerate(headers)]
     lines = ["  ".join(h.rjust(w) for h, w in zip(headers, widths, strict=True))]
     lines.append("  ".join("-" * w for w in widths))
     lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in cells]

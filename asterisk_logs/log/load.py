@@ -5,13 +5,15 @@ message of the log, and one column per field and leg (``position/leg0/j1``, ``p_
 ``s_z/leg0``...). Our fixed-layout channels decode columnar (one ``numpy.frombuffer`` per
 channel, :mod:`asterisk_logs.log.cdr`); any other channel goes through the generic ROS 2 decoder
 of mcap-ros2-support. A file of another schema major version is refused; a damaged or truncated
-file loads up to the damage with a :class:`LogDamageWarning` saying what was lost (``strict``:
-raise instead).
+file (any failed check of :mod:`asterisk_logs.log.scan`, or metadata the tools cannot read,
+:mod:`asterisk_logs.log.metadata`) loads what is readable with a :class:`LogDamageWarning`
+saying what failed (``strict``: raise :class:`LogDamageError` instead).
+
+A topic carried by several channels names each of them ``topic#<channel id>``.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from collections.abc import Callable
@@ -21,24 +23,29 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
+from mcap.records import Channel
 
-from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS
 from asterisk_logs.log import schema
 from asterisk_logs.log.cdr import FixedLayout
-from asterisk_logs.log.scan import ChannelData, LogFormatError, Scan, scan
+from asterisk_logs.log.errors import LogDamageError, LogFormatError, MissingAttachmentError
+from asterisk_logs.log.metadata import check_metadata, parse_json, recovery_marks
+from asterisk_logs.log.scan import ChannelData, Scan, scan
 
-__all__ = ["FIXED_SCHEMAS", "Log", "LogDamageWarning", "LogFormatError", "open_log"]
+__all__ = [
+    "FIXED_SCHEMAS",
+    "Log",
+    "LogDamageError",
+    "LogDamageWarning",
+    "LogFormatError",
+    "open_log",
+]
 
 _LEGS = [f"leg{i}" for i in range(N_LEGS)]
 
 
 class LogDamageWarning(UserWarning):
     """A log was damaged or truncated; the message says what was lost."""
-
-
-class LogDamageError(LogFormatError):
-    """A log is damaged (strict loading)."""
 
 
 def _per_leg(name: str, values: npt.NDArray[Any], axes: str = "") -> dict[str, Any]:
@@ -149,6 +156,17 @@ def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
         out[prefix] = value
 
 
+def _named(s: Scan) -> dict[str, ChannelData]:
+    """The channels by name: the topic, or ``topic#id`` for a topic of several channels."""
+    seen: dict[str, int] = {}
+    for c in s.channels.values():
+        seen[c.channel.topic] = seen.get(c.channel.topic, 0) + 1
+    return {
+        (c.channel.topic if seen[c.channel.topic] == 1 else f"{c.channel.topic}#{cid}"): c
+        for cid, c in s.channels.items()
+    }
+
+
 class Log:
     """A log opened for analysis (module docstring)."""
 
@@ -158,23 +176,26 @@ class Log:
         self.path = Path(path)
         self._scan: Scan = scan(self.path, set(topics) if topics is not None else None)
         s = self._scan
-        if s.damage is not None:
-            text = f"{self.path}: {s.damage}"
-            if not s.complete:
-                lost = s.size - s.good_bytes
-                text += f" after byte {s.good_bytes} of {s.size} ({lost} bytes)"
+        self.metadata = s.metadata
+        #: Every failed check: the scan's, then the metadata's.
+        self.problems = [*s.problems, *check_metadata(s.metadata)]
+        failed, self.unchecked = recovery_marks(s.metadata)
+        #: The problems a recovered log carries from the log it was rescued from.
+        self.recovered_failed = [f"recovered with a failed check: {f}" for f in failed]
+        self.problems += self.recovered_failed
+        self.damage = "; ".join(self.problems) if self.problems else None
+        if self.damage is not None:
+            text = f"{self.path}: {self.damage}"
             if strict:
                 raise LogDamageError(
                     text, f"rescue what is readable: asterisk recover {self.path} --out fixed.mcap"
                 )
-            warnings.warn(f"{text} lost; loaded what precedes it", LogDamageWarning, stacklevel=3)
-        self.damage = s.damage
-        self.metadata = s.metadata
+            warnings.warn(f"{text}; loaded what is readable", LogDamageWarning, stacklevel=3)
         self._check_version()
-        self._channels = s.by_topic()
-        first = [c.times[0] for c in self._channels.values() if c.times]
+        self._channels = _named(s)
+        first = [min(c.times) for c in self._channels.values() if c.times]
         self.start_ns = min(first) if first else 0
-        last = [c.times[-1] for c in self._channels.values() if c.times]
+        last = [max(c.times) for c in self._channels.values() if c.times]
         self.end_ns = max(last) if last else 0
 
     def _check_version(self) -> None:
@@ -195,11 +216,44 @@ class Log:
                 "install the asterisk-logs version that wrote it, or convert the log",
             )
 
+    def phases(self) -> list[str]:
+        """The run's phase names (empty when absent or unreadable: a damage already named)."""
+        text = self.metadata.get("run", {}).get("phases", "[]")
+        if check_metadata({"run": {"phases": text}}):
+            return []
+        phases: list[str] = parse_json(text)
+        return phases
+
     # ----------------------------------------------------------------- info
     @property
     def topics(self) -> list[str]:
         """Topics of the log, in channel order."""
         return list(self._channels)
+
+    def channel_ids(self) -> list[tuple[str, int]]:
+        """(topic, channel id) of every channel, in the order of :attr:`topics`."""
+        return [(c.channel.topic, c.channel.id) for c in self._channels.values()]
+
+    def channel(self, name: str) -> Channel:
+        """The channel record of a channel name (:attr:`topics`)."""
+        return self.channel_data(name).channel
+
+    def channel_data(self, name: str) -> ChannelData:
+        """The messages of a channel name (:attr:`topics`); :class:`LogFormatError` names the
+        channels there are when it is not one."""
+        ch = self._channels.get(name)
+        if ch is not None:
+            return ch
+        shared = [n for n in self.topics if n.startswith(f"{name}#")]
+        if shared:
+            raise LogFormatError(
+                f"{self.path}: {len(shared)} channels carry {name!r}",
+                f"choose one of {', '.join(map(repr, shared))}",
+            )
+        raise LogFormatError(
+            f"{self.path} has no channel {name!r}",
+            f"choose one of {', '.join(map(repr, self.topics)) or '(none)'}",
+        )
 
     @property
     def duration_s(self) -> float:
@@ -207,27 +261,40 @@ class Log:
         return (self.end_ns - self.start_ns) * 1e-9
 
     def info(self) -> dict[str, Any]:
-        """Channels (schema, count, rate), duration, metadata, attachments, damage."""
+        """Channels (id, schema, count, rate), duration, metadata, attachments, checks, damage."""
+        s = self._scan
         channels = {}
-        for topic, ch in self._channels.items():
+        for name, ch in self._channels.items():
             n = len(ch.times)
-            span = (ch.times[-1] - ch.times[0]) * 1e-9 if n > 1 else 0.0
-            channels[topic] = {
+            span = (max(ch.times) - min(ch.times)) * 1e-9 if n > 1 else 0.0
+            channels[name] = {
                 "count": n,
                 "schema": ch.schema.name if ch.schema else None,
                 "rate_hz": round((n - 1) / span, 3) if span > 0 else None,
+                "channel_id": ch.channel.id,
             }
+            if ch.unchecked:
+                channels[name]["unchecked"] = ch.unchecked
         return {
             "path": str(self.path),
             "duration_s": self.duration_s,
             "channels": channels,
+            "unknown_channels": {str(k): len(c.times) for k, c in s.unknown.items()},
             "metadata": self.metadata,
             "attachments": [
                 {"name": a.name, "media_type": a.media_type, "bytes": len(a.data)}
-                for a in self._scan.attachments
+                for a in s.attachments
             ],
-            "complete": self._scan.complete,
+            "complete": s.complete,
+            "checks": {
+                "data_section_crc": s.data_crc,
+                "chunks_damaged": len(s.bad_chunks),
+                "attachments_failed": [a.name for a in s.bad_attachments],
+            },
+            "messages_lost": s.messages_lost,
             "damage": self.damage,
+            "problems": self.problems,
+            "notes": [*s.notes, *(f"recovered unchecked: {u}" for u in self.unchecked)],
         }
 
     def attachment(self, name: str) -> bytes:
@@ -235,19 +302,18 @@ class Log:
         for a in self._scan.attachments:
             if a.name == name:
                 return bytes(a.data)
-        raise KeyError(name)
+        failed = any(a.name == name for a in self._scan.bad_attachments)
+        raise MissingAttachmentError(
+            f"{self.path}: attachment {name!r} " + ("fails its CRC" if failed else "is missing"),
+            "record the log again" if not failed else f"asterisk recover {self.path}",
+        )
 
     # ----------------------------------------------------------------- data
     def frame(
         self, topic: str, start_s: float | None = None, end_s: float | None = None
     ) -> pd.DataFrame:
         """The DataFrame of one channel, optionally limited to [start_s, end_s] of log time."""
-        ch = self._channels.get(topic)
-        if ch is None:
-            raise LogFormatError(
-                f"{self.path} has no channel {topic!r}",
-                f"choose one of {', '.join(self.topics) or '(none)'}",
-            )
+        ch = self.channel_data(topic)
         times = ch.log_times()
         index = None
         if start_s is not None or end_s is not None:
@@ -259,7 +325,7 @@ class Log:
         frame = pd.DataFrame(columns, index=pd.Index(times, name="log_time_ns"))
         frame.insert(0, "time_s", (times - self.start_ns) * 1e-9)
         if topic == "/controller/state" and "phase" in frame:
-            phases = json.loads(self.metadata.get("run", {}).get("phases", "[]"))
+            phases = self.phases()
             if phases:
                 frame["phase"] = pd.Categorical.from_codes(
                     np.minimum(frame["phase"].to_numpy(), len(phases) - 1), categories=phases
@@ -306,16 +372,30 @@ class Log:
 
         if ch.schema is None:
             raise LogFormatError(f"channel {ch.channel.topic} has no schema", "")
-        decoder = DecoderFactory().decoder_for(ch.channel.message_encoding, ch.schema)
+        try:
+            decoder = DecoderFactory().decoder_for(ch.channel.message_encoding, ch.schema)
+        except Exception as err:
+            raise LogFormatError(
+                f"{self.path}: schema {ch.schema.name!r} of {ch.channel.topic!r} does not parse "
+                f"({type(err).__name__}: {err})",
+                "the schema is damaged or not ros2msg",
+            ) from err
         if decoder is None:
             raise LogFormatError(
                 f"channel {ch.channel.topic}: no decoder for {ch.channel.message_encoding!r}",
                 "",
             )
         rows = []
-        for payload in self._scan.payloads(ch, index):
+        for k, payload in enumerate(self._scan.payloads(ch, index)):
             out: dict[str, Any] = {}
-            _flatten("", decoder(bytes(payload)), out)
+            try:
+                _flatten("", decoder(bytes(payload)), out)
+            except Exception as err:
+                raise LogFormatError(
+                    f"{self.path}: message {k} of {ch.channel.topic!r} does not decode as "
+                    f"{ch.schema.name} ({type(err).__name__}: {err})",
+                    "the message is damaged or not of its schema",
+                ) from err
             rows.append(out)
         if not rows:
             return {}
@@ -325,7 +405,4 @@ class Log:
 
 def open_log(path: str | Path, topics: list[str] | None = None, strict: bool = False) -> Log:
     """Open a log (see :class:`Log`)."""
-    try:
-        return Log(path, topics=topics, strict=strict)
-    except AsteriskError:
-        raise
+    return Log(path, topics=topics, strict=strict)

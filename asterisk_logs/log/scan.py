@@ -1,38 +1,36 @@
-"""Read the records of an MCAP log once, tolerating damage: what the loader and tools build on.
+"""Read the records of an MCAP log once, checking everything, tolerating damage.
 
-The file is read sequentially with the mcap library's ``StreamReader`` (chunks emitted whole, CRCs
-checked); each chunk is decompressed here and its message records are indexed by channel without
-copying payloads (offsets into the chunk's bytes). A file that ends early (a killed recorder) or
-holds a damaged chunk yields everything before the damage and a description of what was lost.
+The file's top-level records are framed here, each parsed with the mcap library's record classes
+(``mcap.records``), and every CRC that is present is checked: each chunk's, each attachment's,
+the data section's (it covers the magic and every record before DataEnd, so also the metadata,
+schema, channel and message-index records, which have none of their own) and the summary's.
+Chunks decompress within a memory bound (:mod:`asterisk_logs.log.chunks`) and their message
+records are indexed by channel without copying payloads (offsets into the chunk's bytes).
+
+Damage never stops the scan silently: a record that does not parse or fails its CRC is skipped
+and named in :attr:`Scan.problems`; the scan goes on at the next record, found by its length,
+the summary's indexes or the next chunk's header. A chunk cut by the end of the file yields the
+complete records its bytes decode to (counted in :attr:`ChannelData.unchecked`). Channels are
+resolved once everything is read, so messages that precede their channel record are counted
+(and reported), channels whose record was lost come from the summary, and messages of a channel
+id that has no record anywhere are kept under that id (:attr:`Scan.unknown`).
 """
 
 from __future__ import annotations
 
-import struct
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-import zstandard
-from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, Chunk, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Attachment, Channel, Schema
 
-from asterisk_logs.errors import AsteriskError
+from asterisk_logs.log.errors import LogFormatError
 
-__all__ = ["ChannelData", "LogFormatError", "Scan", "scan"]
+__all__ = ["MAX_LOG_TIME_NS", "ChannelData", "LogFormatError", "Scan", "scan"]
 
-_MESSAGE = 0x05
-_SCHEMA = 0x03
-_CHANNEL = 0x04
-_RECORD_HEAD = struct.Struct("<BQ")
-_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel, sequence, log_time, publish_time
-
-
-class LogFormatError(AsteriskError):
-    """The file is not a readable asterisk-logs MCAP log."""
+#: Largest log time a reader keeps [ns]: int64, as every array of times here (292 years).
+MAX_LOG_TIME_NS = 2**63 - 1
 
 
 @dataclass
@@ -43,6 +41,8 @@ class ChannelData:
     schema: Schema | None
     times: list[int] = field(default_factory=list)
     where: list[tuple[int, int, int]] = field(default_factory=list)
+    #: Messages decoded from a chunk cut by the end of the file (no CRC could check them).
+    unchecked: int = 0
 
     def log_times(self) -> npt.NDArray[np.int64]:
         """Log times [ns] as an array."""
@@ -51,24 +51,58 @@ class ChannelData:
 
 @dataclass
 class Scan:
-    """Everything read from a log."""
+    """Everything read from a log, and every check that failed."""
 
     path: Path
     size: int
     channels: dict[int, ChannelData] = field(default_factory=dict)
     schemas: dict[int, Schema] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    #: Attachments whose CRC held (or that have none).
     attachments: list[Attachment] = field(default_factory=list)
+    #: Attachments whose CRC failed (never in :attr:`attachments`).
+    bad_attachments: list[Attachment] = field(default_factory=list)
     chunks: list[bytes] = field(default_factory=list)
+    #: Footer, summary and closing magic read and checked: the file was finished.
     complete: bool = False
-    damage: str | None = None
+    #: Every failed check, in file order (empty: intact).
+    problems: list[str] = field(default_factory=list)
+    #: What was read but is not damage (a CRC not recorded, a channel named by the summary).
+    notes: list[str] = field(default_factory=list)
+    #: End of the last record read before the first problem [byte].
     good_bytes: int = 0
     #: Chunks that could not be read (offset, reason); the scan goes on after them.
     bad_chunks: list[tuple[int, str]] = field(default_factory=list)
+    #: Messages of channel ids that have no channel record (a placeholder channel, topic "").
+    unknown: dict[int, ChannelData] = field(default_factory=dict)
+    #: Messages lost to the damage: a count, or None when some were lost but not how many.
+    messages_lost: int | None = 0
+    #: Messages read but refused (log time beyond :data:`MAX_LOG_TIME_NS`).
+    rejected: int = 0
+    #: The data-section CRC: "ok", "failed", "not recorded" (0) or "missing" (no DataEnd).
+    data_crc: str = "missing"
+    #: The data-section CRC failed and nothing else did: a record without a CRC of its own
+    #: (metadata, header, schema, channel, message index) is damaged.
+    metadata_suspect: bool = False
+    #: The record the end of the file cut, e.g. "chunk at byte 1234" (None: none was cut).
+    cut: str | None = None
+
+    @property
+    def damage(self) -> str | None:
+        """The problems as one sentence, or None for an intact file."""
+        return "; ".join(self.problems) if self.problems else None
+
+    @property
+    def message_count(self) -> int:
+        """Messages read (channels and unknown channel ids)."""
+        return sum(len(c.times) for c in (*self.channels.values(), *self.unknown.values()))
 
     def by_topic(self) -> dict[str, ChannelData]:
-        """Channels by topic."""
-        return {c.channel.topic: c for c in self.channels.values()}
+        """Channels by topic (the first channel of a topic that has several)."""
+        out: dict[str, ChannelData] = {}
+        for c in self.channels.values():
+            out.setdefault(c.channel.topic, c)
+        return out
 
     def payloads(
         self, data: ChannelData, index: npt.NDArray[np.int64] | None = None
@@ -107,141 +141,21 @@ class Scan:
         return out.tobytes()
 
 
-def _decompress(chunk: Chunk) -> bytes:
-    if chunk.compression == "zstd":
-        data = zstandard.ZstdDecompressor().decompress(
-            chunk.data, max_output_size=chunk.uncompressed_size
-        )
-    elif chunk.compression == "":
-        data = bytes(chunk.data)
-    elif chunk.compression == "lz4":
-        import lz4.frame  # noqa: PLC0415 (optional, only for lz4 logs)
-
-        data = lz4.frame.decompress(chunk.data)
-    else:
-        raise LogFormatError(f"unknown chunk compression {chunk.compression!r}", "")
-    if len(data) != chunk.uncompressed_size:
-        raise LogFormatError("chunk decompresses to the wrong size", "")
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise LogFormatError("chunk CRC mismatch", "")
-    return data
-
-
-def _index_chunk(scan: Scan, data: bytes, topics: set[str] | None) -> None:
-    """Index the message records of one decompressed chunk (schema/channel records too)."""
-    k = len(scan.chunks)
-    scan.chunks.append(data)
-    pos = 0
-    end = len(data)
-    channels = scan.channels
-    unpack_head = _RECORD_HEAD.unpack_from
-    unpack_msg = _MESSAGE_HEAD.unpack_from
-    while pos < end:
-        if end - pos < 9:
-            raise LogFormatError("chunk ends inside a record header", "")
-        opcode, length = unpack_head(data, pos)
-        body = pos + 9
-        if body + length > end:
-            raise LogFormatError("chunk ends inside a record", "")
-        if opcode == _MESSAGE:
-            channel_id, _, log_time, _ = unpack_msg(data, body)
-            ch = channels.get(channel_id)
-            if ch is not None:
-                ch.times.append(log_time)
-                ch.where.append((k, body + 22, length - 22))
-        elif opcode in (_SCHEMA, _CHANNEL):
-            _register(scan, data[body : body + length], opcode, topics)
-        pos = body + length
-
-
-def _register(scan: Scan, body: bytes, opcode: int, topics: set[str] | None) -> None:
-    import io  # noqa: PLC0415
-
-    from mcap.data_stream import ReadDataStream  # noqa: PLC0415
-
-    stream = ReadDataStream(io.BytesIO(body))
-    if opcode == _SCHEMA:
-        schema = Schema.read(stream)
-        scan.schemas[schema.id] = schema
-    else:
-        channel = Channel.read(stream)
-        _add_channel(scan, channel, topics)
-
-
-def _add_channel(scan: Scan, channel: Channel, topics: set[str] | None) -> None:
-    if channel.id in scan.channels or (topics is not None and channel.topic not in topics):
-        return
-    scan.channels[channel.id] = ChannelData(channel, scan.schemas.get(channel.schema_id))
-
-
 def scan(path: str | Path, topics: set[str] | None = None) -> Scan:
-    """Read ``path`` (module docstring); ``topics`` limits which channels are indexed."""
+    """Read ``path`` (module docstring); ``topics`` limits which channels are kept.
+
+    Raises :class:`LogFormatError` for a file that cannot be read or is not an MCAP file.
+    """
+    from asterisk_logs.log.walk import Walker  # noqa: PLC0415 (walk imports this module)
+
     p = Path(path)
     try:
-        size = p.stat().st_size
-        f = open(p, "rb")  # noqa: SIM115 (closed below)
+        data = p.read_bytes()
     except OSError as err:
         raise LogFormatError(f"cannot read {p}: {err.strerror}", "check the path") from err
-    result = Scan(path=p, size=size)
-    with f:
-        head = f.read(8)
-        if head[:5] != b"\x89MCAP":
-            what = "empty" if not head else "not an MCAP file"
-            raise LogFormatError(f"{p} is {what}", "give an MCAP log written by asterisk record")
-        f.seek(0)
-        reader = StreamReader(f, emit_chunks=True, validate_crcs=True, record_size_limit=size)
-        try:
-            for record in reader.records:
-                _take(result, record, topics)
-                result.good_bytes = f.tell()
-        except (McapError, LogFormatError, zstandard.ZstdError, struct.error, ValueError) as err:
-            result.damage = _describe(err)
-        except EOFError as err:
-            result.damage = f"the file ends early ({err})" if str(err) else "the file ends early"
-    for ch in result.channels.values():
-        if ch.schema is None:
-            ch.schema = result.schemas.get(ch.channel.schema_id)
-    if not result.complete and result.damage is None:
-        result.damage = "the file ends before its footer"
-    if result.bad_chunks:
-        bad = ", ".join(f"at byte {o}: {why}" for o, why in result.bad_chunks[:3])
-        more = f" and {len(result.bad_chunks) - 3} more" if len(result.bad_chunks) > 3 else ""
-        skipped = f"{len(result.bad_chunks)} damaged chunk(s) skipped ({bad}{more})"
-        result.damage = skipped if result.damage is None else f"{skipped}; {result.damage}"
+    result = Scan(path=p, size=len(data))
+    Walker(data, result).run()
+    if topics is not None:
+        result.channels = {k: c for k, c in result.channels.items() if c.channel.topic in topics}
+        result.unknown = {}
     return result
-
-
-def _take(result: Scan, record: object, topics: set[str] | None) -> None:
-    """File one top-level record into the scan."""
-    if isinstance(record, Chunk):
-        try:
-            data = _decompress(record)
-        except (LogFormatError, zstandard.ZstdError, ValueError) as err:
-            # A damaged chunk: skip it, the records after it are framed independently.
-            result.bad_chunks.append((result.good_bytes, _describe(err)))
-            return
-        _index_chunk(result, data, topics)
-    elif isinstance(record, Schema):
-        result.schemas[record.id] = record
-    elif isinstance(record, Channel):
-        _add_channel(result, record, topics)
-    elif isinstance(record, Metadata):
-        result.metadata[record.name] = dict(record.metadata)
-    elif isinstance(record, Attachment):
-        result.attachments.append(record)
-    elif isinstance(record, Message):
-        ch = result.channels.get(record.channel_id)
-        if ch is not None:
-            result.chunks.append(bytes(record.data))
-            ch.times.append(record.log_time)
-            ch.where.append((len(result.chunks) - 1, 0, len(record.data)))
-    elif isinstance(record, Footer):
-        result.complete = True
-
-
-def _describe(err: Exception) -> str:
-    text = str(err).strip() or type(err).__name__
-    truncated = isinstance(err, struct.error | EOFError) or "EndOfFile" in type(err).__name__
-    if truncated:
-        return "the file ends inside a record (truncated)"
-    return f"damaged record ({text})"

@@ -26,6 +26,7 @@ def test_record_then_info_json(tmp_path: Path, capsys: pytest.CaptureFixture[str
         "count": 28,
         "schema": "sensor_msgs/msg/JointState",
         "rate_hz": pytest.approx(1 / 0.0176, abs=1e-3),
+        "channel_id": 1,
     }
     assert info["metadata"]["controller"]["ref"] == "previous"
     params = {p["name"]: p["value"] for p in json.loads(info["metadata"]["controller"]["params"])}
@@ -48,7 +49,7 @@ def test_recover_a_complete_file_loses_nothing(
     fixed = tmp_path / "fixed.mcap"
     assert main(["recover", str(recorded.path), "--out", str(fixed), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["complete_input"] and report["bytes_lost_at_end"] == 0
+    assert report["complete_input"] and report["messages_lost"] == 0
     assert main(["info", str(fixed)]) == 0
 
 

@@ -18,6 +18,7 @@ from mcap.reader import make_reader
 
 from asterisk_logs.cli import main
 from asterisk_logs.log.load import LogDamageWarning, LogFormatError, open_log
+from asterisk_logs.log.scan import scan
 from recorder.record import RecordResult
 
 CHILD = Path(__file__).with_name("crash_child.py")
@@ -83,7 +84,9 @@ def test_sigkill_loses_at_most_the_flush_interval(tmp_path: Path, trial: int) ->
     )
     assert list(state["tick"]) == list(range(len(state)))
     fixed = tmp_path / "fixed.mcap"
-    assert main(["recover", str(out), "--out", str(fixed)]) == 3
+    # exit 3 only when the kill cut a chunk (messages lost); a cut between records loses none
+    lost = scan(out).messages_lost
+    assert main(["recover", str(out), "--out", str(fixed)]) == (0 if lost == 0 else 3)
     with open(fixed, "rb") as f:
         assert sum(1 for _ in make_reader(f, validate_crcs=True).iter_messages()) > 0
     assert set(open_log(fixed, strict=True).frame("/controller/state")["tick"]) == on_disk
@@ -139,8 +142,9 @@ def test_mutated_logs_give_typed_errors_never_a_traceback(
         code = main(["info", str(path)])
         err = capsys.readouterr().err
         assert "Traceback" not in err, name
-        if code != 0:  # a flip in padding or an unused field may leave the file readable
-            assert code == 2 and err.startswith("error: "), (name, code, err)
+        # every byte is under a CRC: each mutant is detected (2: not a log, 3: damaged)
+        assert code in (2, 3), (name, code)
+        assert err.startswith("error: " if code == 2 else "damaged: "), (name, code, err)
         # the library path: a typed error, or a load up to the damage with a warning
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -150,4 +154,3 @@ def test_mutated_logs_give_typed_errors_never_a_traceback(
             except LogFormatError:
                 pass
         assert time.monotonic() - t0 < 10, f"{name} took too long"
-    assert code in (0, 2)
