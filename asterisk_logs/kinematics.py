@@ -27,6 +27,11 @@ Inverse kinematics branch choice (continuous and documented)
   nearer to a reference angle is taken: by default the ladder posture ``joints.ladder_q1``; a
   controller passes the measured q1, so the choice is continuous along a trajectory. When the
   target lies on the J1 axis, the reference q1 is kept.
+* Planar (``planar=True``): J1 is held at the reference angle and the target is projected onto
+  that leg plane; only J2 and J3 move the foot (paper IV-A: the lift uses the second and the
+  third joints). The free 3-D solution is singular on the J1 axis: a target a few mm beside it
+  turns J1 by up to 90° (the mid legs 0 and 3 pass their J1's height in every lift, with their
+  feet at y = 0 only in an ideal world).
 * J3: the knee branch is fixed for every leg by ``leg.elbow`` (q3 >= 0 for +1), so the solution is
   continuous everywhere inside the workspace; the branches meet only at the stretched boundary.
 * A target out of reach is moved to the nearest point of the leg's reachable annulus in the leg
@@ -110,17 +115,23 @@ def _ik_terms(  # noqa: PLR0917 (flat formula arguments)
     phi: Any,
     ref: Any,
     with_excess: bool = True,
+    planar: bool = False,
 ) -> tuple[Any, ...]:
     """Unclamped (q1, q2, q3), in_reach and excess of one target per leg (module docstring)."""
     dy = py - j1_y
     dz = pz - j1_z
-    rho = np.sqrt(dy * dy + dz * dz)
-    q1a = _wrap_any(np.arctan2(dy, dz) - phi)
-    # The other branch q1a + π is nearer to ref iff q1a is more than π/2 from it.
-    use_b = abs(_wrap_any(q1a - ref)) > 0.5 * math.pi
-    on_axis = rho < ON_AXIS_M
-    q1 = np.where(on_axis, ref, np.where(use_b, _wrap_any(q1a + math.pi), q1a))
-    a = np.where(np.logical_and(use_b, np.logical_not(on_axis)), -rho, rho) - k.l1
+    if planar:  # J1 held at ref: the target's component in that leg plane
+        psi = phi + ref
+        q1 = ref + np.zeros_like(dy)
+        a = dy * np.sin(psi) + dz * np.cos(psi) - k.l1
+    else:
+        rho = np.sqrt(dy * dy + dz * dz)
+        q1a = _wrap_any(np.arctan2(dy, dz) - phi)
+        # The other branch q1a + π is nearer to ref iff q1a is more than π/2 from it.
+        use_b = abs(_wrap_any(q1a - ref)) > 0.5 * math.pi
+        on_axis = rho < ON_AXIS_M
+        q1 = np.where(on_axis, ref, np.where(use_b, _wrap_any(q1a + math.pi), q1a))
+        a = np.where(np.logical_and(use_b, np.logical_not(on_axis)), -rho, rho) - k.l1
     b = px
     d2 = a * a + b * b
     c3 = (d2 - k.l2 * k.l2 - k.l3 * k.l3) / (2.0 * k.l2 * k.l3)
@@ -297,17 +308,22 @@ class Kinematics:
 
     # ----------------------------------------------------------------- inverse
     def inverse(
-        self, p: FloatArray, q1_ref: FloatArray | None = None, with_excess: bool = True
+        self,
+        p: FloatArray,
+        q1_ref: FloatArray | None = None,
+        with_excess: bool = True,
+        planar: bool = False,
     ) -> IKSolution:
         """Joint angles (..., 6, 3) placing the feet at ``p`` (..., 6, 3) [m].
 
         ``q1_ref`` (..., 6) picks the J1 branch (see the module docstring); default: the ladder
-        posture. Out-of-reach targets and joint-range violations are clamped and flagged.
+        posture. ``planar``: J1 stays at ``q1_ref`` and the target is taken in that leg plane.
+        Out-of-reach targets and joint-range violations are clamped and flagged.
         ``with_excess=False`` skips the distance outside the workspace (``excess_m`` is 0).
         """
         p = np.asarray(p, dtype=np.float64)
         ref = self.q1_ref if q1_ref is None else np.asarray(q1_ref, dtype=np.float64)
-        return self._inverse(p[..., 0], p[..., 1], p[..., 2], ref, with_excess)
+        return self._inverse(p[..., 0], p[..., 1], p[..., 2], ref, with_excess, planar=planar)
 
     def _inverse(
         self,
@@ -316,9 +332,11 @@ class Kinematics:
         pz: FloatArray,
         ref: FloatArray,
         with_excess: bool = True,
+        *,
+        planar: bool = False,
     ) -> IKSolution:
         q1, q2, q3, in_reach, excess = _ik_terms(
-            self, px, py, pz, self.j1_y, self.j1_z, self.phi, ref, with_excess
+            self, px, py, pz, self.j1_y, self.j1_z, self.phi, ref, with_excess, planar
         )
         q = np.stack((q1, q2, q3), axis=-1)
         clamped = np.minimum(np.maximum(q, self.q_min), self.q_max)

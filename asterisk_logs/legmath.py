@@ -115,10 +115,11 @@ class TickKinematics:
         a = self._l1 + self._l2 * cos(q2) + self._l3 * cos(q23)
         return [self._l2 * sin(q2) + self._l3 * sin(q23), j1_y + a * sin(psi), j1_z + a * cos(psi)]
 
-    def inverse(self, targets: Flat, q1_ref: Flat) -> tuple[Flat, Flat]:
+    def inverse(self, targets: Flat, q1_ref: Flat, planar: bool = False) -> tuple[Flat, Flat]:
         """Clamped joint angles (18) for foot targets (18), and per leg reachable (6: 1.0/0.0).
 
-        Branch choice, reach and range handling as ``Kinematics.inverse`` (its docstring).
+        Branch choice, reach and range handling as ``Kinematics.inverse`` (its docstring);
+        ``planar``: J1 held at ``q1_ref``, the targets taken in those leg planes.
         """
         l1, l2, l3 = self._l1, self._l2, self._l3
         l2_sq, l3_sq = self._c3_num
@@ -140,15 +141,19 @@ class TickKinematics:
         ):
             dy = py - j1_y
             dz = pz - j1_z
-            rho = sqrt_(dy * dy + dz * dz)
-            q1 = (atan2_(dy, dz) - phi + half_turn) % turn - half_turn
-            # The other branch q1 + π is nearer to ref iff q1 is more than π/2 from it.
-            if rho < on_axis:
-                q1, a = ref, rho - l1
-            elif abs((q1 - ref + half_turn) % turn - half_turn) > quarter_turn:
-                q1, a = (q1 + half_turn + half_turn) % turn - half_turn, -rho - l1
+            if planar:  # J1 held at ref: the target's component in that leg plane
+                psi = phi + ref
+                q1, a = ref, dy * sin(psi) + dz * cos(psi) - l1
             else:
-                a = rho - l1
+                rho = sqrt_(dy * dy + dz * dz)
+                q1 = (atan2_(dy, dz) - phi + half_turn) % turn - half_turn
+                # The other branch q1 + π is nearer to ref iff q1 is more than π/2 from it.
+                if rho < on_axis:
+                    q1, a = ref, rho - l1
+                elif abs((q1 - ref + half_turn) % turn - half_turn) > quarter_turn:
+                    q1, a = (q1 + half_turn + half_turn) % turn - half_turn, -rho - l1
+                else:
+                    a = rho - l1
             c3 = (a * a + px * px - l2_sq - l3_sq) / den
             in_reach = -1.0 <= c3 <= 1.0
             if not in_reach:

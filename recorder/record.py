@@ -2,13 +2,18 @@
 
 ``record_sim`` runs a scenario on the simulated robot and writes the MCAP log of
 :mod:`asterisk_logs.log.schema`. SIGINT and SIGTERM stop the run between two ticks and finish
-the file cleanly (summary, index); the writer's timed flushes bound what a SIGKILL can lose.
+the file cleanly (summary, index); a controller stalled in a step does not reach the next tick,
+so :data:`STALL_S` after the signal a watchdog thread finishes the file itself and ends the
+process (exit 128 + the signal). The writer's timed flushes bound what a SIGKILL can lose.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import signal
+import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -16,7 +21,7 @@ from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from asterisk_logs import __version__
 from asterisk_logs.backend import Backend
@@ -37,10 +42,16 @@ from recorder.encode import (
 )
 from recorder.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 
+if TYPE_CHECKING:
+    from sim.perturb import Perturbation
+
 __all__ = ["LogObserver", "RecordResult", "event_payload", "record_sim", "run_metadata"]
 
 #: rcl_interfaces/Log levels.
 INFO, WARN, ERROR = 20, 30, 40
+#: Time a run has after SIGINT/SIGTERM to reach its next tick before the watchdog finishes the
+#: log [s]: a tick is 17.6 ms, so this is a controller stalled in its step.
+STALL_S = 2.0
 
 
 def event_payload(t_ns: int, level: int, text: str, name: str = "asterisk") -> bytes:
@@ -76,6 +87,8 @@ class LogObserver:
         self._tf = TfEncoder(kinematics(model))
         self._contact = ContactEncoder()
         self._phase = -1
+        #: Log time of the last tick written [ns].
+        self.last_t_ns = 0
 
     def note(self, t_ns: int, level: int, text: str) -> None:
         """Write an event (phase change, fault, operator note)."""
@@ -84,7 +97,7 @@ class LogObserver:
     def __call__(self, event: TickEvent) -> str | None:
         w = self.writer
         r = event.reading
-        t = r.t_ns
+        t = self.last_t_ns = r.t_ns
         state = event.state
         phase = self.scenario.phase(event.tick)
         if state is not None and state.phase is not None:  # a gait reports its phase
@@ -179,11 +192,32 @@ def geometry_file_bytes(path: str | None) -> bytes:
 
 
 @contextmanager
-def stop_on_signals() -> Iterator[Callable[[TickEvent], str | None]]:
-    """An observer that stops the run at the next tick after SIGINT or SIGTERM."""
+def stop_on_signals(
+    finish: Callable[[str], None] | None = None, stall_s: float = STALL_S
+) -> Iterator[Callable[[TickEvent], str | None]]:
+    """An observer that stops the run at the next tick after SIGINT or SIGTERM.
+
+    ``finish(reason)`` finishes the log from a watchdog thread when the run has not stopped
+    ``stall_s`` after the signal (a stalled controller); the process then exits.
+    """
     received: list[str] = []
+    running = threading.Event()
+    running.set()
+
+    def watchdog(signum: int) -> None:
+        if not running.is_set() or finish is None:
+            return
+        name = signal.Signals(signum).name
+        reason = f"stopped by {name}; the controller did not return from its step in {stall_s} s"
+        finish(reason)
+        print(f"error: {reason}; the log was finished", file=sys.stderr, flush=True)
+        os._exit(128 + signum)  # the main thread is stuck in the controller: end the process
 
     def handler(signum: int, frame: FrameType | None) -> None:
+        if not received:
+            timer = threading.Timer(stall_s, watchdog, (signum,))
+            timer.daemon = True
+            timer.start()
         received.append(signal.Signals(signum).name)
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -194,6 +228,7 @@ def stop_on_signals() -> Iterator[Callable[[TickEvent], str | None]]:
     try:
         yield observer
     finally:
+        running.clear()
         for s, h in old.items():
             signal.signal(s, h)
 
@@ -216,23 +251,28 @@ def record_sim(
     out: str | Path,
     *,
     realistic: bool = False,
+    perturbation: Perturbation | None = None,
     geometry_path: str | None = None,
     flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
     progress: Observer | None = None,
 ) -> RecordResult:
-    """Run ``scenario`` in simulation and write its log to ``out``."""
+    """Run ``scenario`` in simulation and write its log to ``out``; ``perturbation``: the
+    drawn world of a seed (:mod:`sim.perturb`), kept in the ``sim`` metadata record."""
     from sim.backend import SimBackend  # noqa: PLC0415 (MuJoCo only when simulating)
     from sim.experiment import SETTLE_S, FallDetector, settle_hanging  # noqa: PLC0415
     from sim.mjcf import scene_for  # noqa: PLC0415
     from sim.servo import ServoModel  # noqa: PLC0415
 
-    scene = scene_for(model, ServoModel(model.stall_torque_nm, realistic=realistic), scenario.rungs)
-    backend = SimBackend(scene)
+    servo = ServoModel(model.stall_torque_nm, realistic=realistic)
+    backend = SimBackend(scene_for(model, servo, scenario.rungs, perturbation))
     fall = FallDetector(backend, settle_hanging(backend, SETTLE_S))
     with LogWriter(out, topics=schema.SIM_TOPICS, flush_interval_s=flush_interval_s) as writer:
         for name, data in run_metadata("sim", scenario, controller, controller_ref, 0).items():
             writer.add_metadata(name, data)
         run_info = {"servo": "realistic" if realistic else "ideal", "settle_s": str(SETTLE_S)}
+        if perturbation is not None:
+            run_info["seed"] = str(perturbation.seed)
+            run_info["perturbation"] = perturbation.to_json()
         writer.add_metadata("sim", run_info)
         writer.add_metadata("robot_geometry", geometry_metadata(model))
         writer.add_attachment(
@@ -253,17 +293,29 @@ def record_sim(
         observers: list[Observer] = [watch]
         if progress is not None:
             observers.append(progress)
-        with stop_on_signals() as stop:
+        def finish_stalled(reason: str) -> None:
+            t = log.last_t_ns
+            writer.write_last("/events", t, event_payload(t, ERROR, f"end: {reason}"), STALL_S)
+            writer.close(timeout_s=STALL_S)
+
+        with stop_on_signals(finish_stalled) as stop:
             outcome = run(backend, controller, scenario, [*observers, stop])
         last_t = (outcome.ticks - 1) * scenario.period_ns
         reason = outcome.stop_reason or "finished"
         log.note(last_t, ERROR if reason.startswith("fell") else INFO, f"end: {reason}")
         truth = fall.last_truth
-        summary = {
+        summary: dict[str, Any] = {
             "ticks": outcome.ticks,
             "stop_reason": outcome.stop_reason,
             "rise_m": None if truth is None else float(truth.body_pos[2]) - fall.z0,
             "messages": writer.messages,
+            "fell": reason.startswith("fell"),
         }
+        climbed = getattr(controller, "rungs_climbed", None)
+        if climbed is not None:  # a climb: how far it got, and why it stopped
+            summary["rungs_climbed"] = int(climbed)
+            summary["gait_stop"] = getattr(controller, "stop_reason", None)
+        if perturbation is not None:
+            summary["perturbation"] = perturbation.to_dict()
         messages = writer.messages
     return RecordResult(Path(out), outcome, messages, summary)

@@ -32,7 +32,8 @@ class Truth:
     none; the lowest if it touches two); ``tilt_rad`` angle between the body's z axis and up.
     ``hook_centre``, ``hook_base`` (6, 2) [m]: world (x, z) of each hook's centre and of the axis
     of its U's base, in the plane across the rungs (:func:`sim.experiment.rung_offsets` places
-    the rungs in the hooks' frames from them).
+    the rungs in the hooks' frames from them); ``hook_y`` (6,) [m] the world y of each hook's
+    centre (where a turned ladder's rungs cross its plane).
     """
 
     t_ns: int
@@ -43,6 +44,7 @@ class Truth:
     tilt_rad: float
     hook_centre: FloatArray
     hook_base: FloatArray
+    hook_y: FloatArray
 
 
 class SimBackend:
@@ -72,10 +74,15 @@ class SimBackend:
             self._rung_of[m.geom(f"rung{k}").id] = k
         self._foot_site = np.array([m.site(f"leg{i}/foot").id for i in range(N_LEGS)])
         self._hook_base = np.array([m.geom(f"leg{i}/hook_base").id for i in range(N_LEGS)])
-        q0 = scene.start_posture() if q_start is None else np.asarray(q_start, dtype=np.float64)
+        if q_start is None:
+            q0, goal = scene.initial_posture(), scene.start_goal()
+        else:
+            q0 = goal = np.asarray(q_start, dtype=np.float64)
         self.data.qpos[self._qadr] = q0.reshape(-1)
-        self._goal = q0.reshape(-1).copy()
+        self._goal = goal.reshape(-1).copy()
         self._servo = scene.servo
+        #: Each servo's spring over the nominal one (a perturbed scene's spread of units).
+        self._stiffness = scene.stiffness().reshape(-1)
         self._apply_gains()
         self._set_ctrl()
         mujoco.mj_forward(m, self.data)
@@ -173,13 +180,14 @@ class SimBackend:
             tilt_rad=float(np.arccos(np.clip(z_axis[2], -1.0, 1.0))),
             hook_centre=d.site_xpos[self._foot_site][:, ::2],  # (x, z): the rungs run along y
             hook_base=d.geom_xpos[self._hook_base][:, ::2],
+            hook_y=np.array(d.site_xpos[self._foot_site][:, 1]),
         )
 
     # ------------------------------------------------------------ internals
     def _apply_gains(self) -> None:
         if self._servo.realistic:
             return
-        kp = self._servo.kp
+        kp = self._servo.kp * self._stiffness
         self.model.actuator_gainprm[self._act, 0] = kp
         self.model.actuator_biasprm[self._act, 1] = -kp
 
@@ -187,6 +195,6 @@ class SimBackend:
         d = self.data
         if self._servo.realistic:
             seen = self._servo.quantise(d.qpos[self._qadr])
-            d.ctrl[self._act] = self._servo.torque(self._goal, seen)
+            d.ctrl[self._act] = self._servo.torque(self._goal, seen, self._stiffness)
         else:
             d.ctrl[self._act] = self._goal

@@ -21,7 +21,8 @@ from asterisk_logs.kinematics import BoolArray, FloatArray, IntArray, kinematics
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
 from asterisk_logs.scenarios import Scenario
 from sim.backend import SimBackend, Truth
-from sim.mjcf import Scene, scene_for
+from sim.mjcf import Scene, scene_for, scene_rungs
+from sim.perturb import Perturbation, draw
 from sim.servo import ServoModel
 
 __all__ = [
@@ -104,13 +105,20 @@ def simulate(
     realistic: bool = False,
     settle_s: float = SETTLE_S,
     observers: Sequence[Observer] = (),
+    seed: int | None = None,
+    perturbation: Perturbation | None = None,
 ) -> SimRun:
     """Run ``scenario`` with ``controller`` on the simulated robot and summarise it.
 
     The robot first hangs for ``settle_s`` with the servos holding the start posture (the
     controller off), as a real experiment starts from a robot already hanging still.
+    ``seed`` (>= 1) perturbs the world (:mod:`sim.perturb`), or ``perturbation`` gives the
+    drawn values themselves (a log's); neither: the nominal world.
     """
-    scene = scene_for(model, ServoModel(model.stall_torque_nm, realistic=realistic), scenario.rungs)
+    if seed is not None and perturbation is None:
+        perturbation = draw(seed, scene_rungs(scenario.rungs))
+    servo = ServoModel(model.stall_torque_nm, realistic=realistic)
+    scene = scene_for(model, servo, scenario.rungs, perturbation)
     backend = SimBackend(scene)
     z0 = settle_hanging(backend, settle_s)
     fall = FallDetector(backend, z0)
@@ -127,6 +135,7 @@ def simulate(
 
     outcome = run(backend, controller, scenario, [watch, *observers])
     summary = summarise(scene, scenario, controller, outcome, log, truths, z0)
+    summary["perturbation"] = None if perturbation is None else perturbation.to_dict()
     summary["sim_time_s"] = backend.t_ns * 1e-9
     summary["rtf"] = round(backend.t_ns * 1e-9 / outcome.wall_s, 1) if outcome.wall_s > 0 else None
     return SimRun(scene, scenario, controller, outcome, log, truths, summary)
@@ -232,9 +241,8 @@ def rung_offsets(scene: Scene, truth: Truth) -> tuple[FloatArray, IntArray]:
     along_dir = truth.hook_base - truth.hook_centre
     along_dir /= np.linalg.norm(along_dir, axis=1, keepdims=True)
     across_dir = np.column_stack((-along_dir[:, 1], along_dir[:, 0]))
-    d = scene.model.ladder.body_distance_m
-    rungs = np.array([(d, z) for z in scene.rung_heights_m()])
-    rel = rungs[None, :, :] - truth.hook_centre[:, None, :]  # (6, n, 2)
+    rungs = scene.rung_sections(truth.hook_y)  # (6, n, 2): each rung in each hook's plane
+    rel = rungs - truth.hook_centre[:, None, :]  # (6, n, 2)
     nearest = np.argmin(np.einsum("lnk,lnk->ln", rel, rel), axis=1)
     r = rel[np.arange(N_LEGS), nearest]
     along = np.einsum("lk,lk->l", r, along_dir)

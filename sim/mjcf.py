@@ -23,8 +23,9 @@ import numpy as np
 from asterisk_logs.analysis.lift import lift_postures
 from asterisk_logs.backend import CONTROL_PERIOD_NS
 from asterisk_logs.errors import ParameterError
-from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
+from asterisk_logs.geometry import N_JOINTS, N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
+from sim.perturb import Perturbation
 from sim.servo import ServoModel
 
 __all__ = ["HookShape", "Scene", "hook_closed_sides", "scene_for", "to_mjcf"]
@@ -64,8 +65,16 @@ class Scene:
     substeps: int = 8
     hook: HookShape = field(default_factory=HookShape)
     friction: float = 0.5
+    #: The drawn world (``--seed``): rungs, ladder tilt, mass, compliance, start; None: nominal.
+    perturbation: Perturbation | None = None
 
     def __post_init__(self) -> None:
+        if self.perturbation is not None and self.perturbation.n_rungs != self.n_rungs:
+            raise ParameterError(
+                f"a perturbation drawn for {self.perturbation.n_rungs} rungs on a ladder of "
+                f"{self.n_rungs}",
+                "draw it for this scene (sim.perturb.draw(seed, scene.n_rungs))",
+            )
         if not 2 <= self.n_rungs <= 50:
             raise ParameterError(f"n_rungs = {self.n_rungs}", "give 2..50 rungs")
         if not 0 <= self.lower_rung <= self.n_rungs - 2:
@@ -99,15 +108,93 @@ class Scene:
         return [z_lower + (k - self.lower_rung) * spacing for k in range(self.n_rungs)]
 
     def start_posture(self) -> FloatArray:
-        """Joint angles (6, 3) at the start of the lift: hooks at the rung centres."""
+        """Joint angles (6, 3) at the start of the lift: hooks at the rung centres (the nominal
+        ladder; the hooks' closed sides are built for it)."""
         q: FloatArray = lift_postures(self.model, 2).q[0]
         return q
 
+    def rung_lines(self) -> tuple[FloatArray, FloatArray]:
+        """Every rung's axis in the world: a point (n, 3) [m] on it at y = 0 and its unit
+        direction (n, 3). Nominal: along y at x = d; perturbed: each rung moved in height and
+        distance, then the ladder turned by its yaw and pitch about the start's lower rung."""
+        d = self.model.ladder.body_distance_m
+        z = np.array(self.rung_heights_m())
+        points = np.column_stack((np.full_like(z, d), np.zeros_like(z), z))
+        along = np.tile(np.array([0.0, 1.0, 0.0]), (self.n_rungs, 1))
+        p = self.perturbation
+        if p is None:
+            return points, along
+        points[:, 0] += np.array(p.rung_dx_m)
+        points[:, 2] += np.array(p.rung_dz_m)
+        pivot = np.array([d, 0.0, z[self.lower_rung]])
+        rot = _rot_z(p.ladder_yaw_rad) @ _rot_y(p.ladder_pitch_rad)
+        return pivot + (points - pivot) @ rot.T, along @ rot.T
 
-def scene_for(model: RobotModel, servo: ServoModel, rungs: int = 1) -> Scene:
-    """The scene for an experiment that climbs ``rungs`` rungs: one rung below the start, the
-    two it starts on, one more per rung climbed and one above the top (at least 4 rungs)."""
-    return Scene(model, servo, n_rungs=4 if rungs <= 1 else 4 + rungs)
+    def rung_sections(self, y: FloatArray) -> FloatArray:
+        """(m, n, 2) world (x, z) where each of the n rungs' axes crosses the planes y [m] (m,)."""
+        points, along = self.rung_lines()
+        t = (np.asarray(y, dtype=np.float64)[:, None] - points[None, :, 1]) / along[None, :, 1]
+        xz = points[None, :, ::2] + t[..., None] * along[None, :, ::2]
+        return np.asarray(xz)
+
+    def initial_posture(self) -> FloatArray:
+        """Joint angles (6, 3) the simulation starts in: every hook centred on its rung (the
+        perturbed ones too), the body at its start pose, square to the world."""
+        if self.perturbation is None:
+            return self.start_posture()
+        k = kinematics(self.model)
+        feet = k.forward(self.start_posture())
+        rung = np.array(
+            [self.lower_rung + (1 if leg in UPPER_LEGS else 0) for leg in range(N_LEGS)]
+        )
+        xz = self.rung_sections(feet[:, 1])[np.arange(N_LEGS), rung]
+        target = np.column_stack((xz[:, 0], feet[:, 1], xz[:, 1] - self.base_height_m))
+        sol = k.inverse(target)
+        if not sol.reachable.all():
+            raise ParameterError(
+                "the perturbed rungs are out of the start posture's reach (legs "
+                f"{[int(i) for i in np.flatnonzero(~sol.reachable)]})",
+                "use smaller perturbation bounds or another seed",
+            )
+        return sol.q
+
+    def start_goal(self) -> FloatArray:
+        """The servos' goals (6, 3) [rad] at the start: the initial posture plus the drawn
+        start offsets (in the joint ranges)."""
+        q = self.initial_posture()
+        if self.perturbation is not None:
+            q = q + self.perturbation.start_offset()
+        lo, hi = np.asarray(self.model.joint_min_rad), np.asarray(self.model.joint_max_rad)
+        return np.asarray(np.clip(q, lo, hi))
+
+    def stiffness(self) -> FloatArray:
+        """(6, 3) each servo's spring over the nominal one (1 / its compliance scale)."""
+        if self.perturbation is None:
+            return np.ones((N_LEGS, N_JOINTS))
+        return np.asarray(1.0 / self.perturbation.compliance_array())
+
+
+def scene_rungs(rungs: int) -> int:
+    """Rungs of the ladder for an experiment that climbs ``rungs`` rungs: one below the
+    start, the two it starts on, one more per rung climbed and one above the top (at least 4)."""
+    return 4 if rungs <= 1 else 4 + rungs
+
+
+def scene_for(
+    model: RobotModel, servo: ServoModel, rungs: int = 1, perturbation: Perturbation | None = None
+) -> Scene:
+    """The scene for an experiment that climbs ``rungs`` rungs (:func:`scene_rungs`)."""
+    return Scene(model, servo, n_rungs=scene_rungs(rungs), perturbation=perturbation)
+
+
+def _rot_z(a: float) -> FloatArray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_y(a: float) -> FloatArray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def hook_closed_sides(model: RobotModel, q: FloatArray) -> FloatArray:
@@ -170,9 +257,11 @@ def to_mjcf(scene: Scene) -> str:
             f'    <geom name="rail_{side}" type="box" pos="{_vec(d + 0.02, y, top / 2)}" '
             f'size="{_vec(0.01, 0.015, top / 2)}" rgba="0.5 0.4 0.3 1"/>'
         )
-    for k, z in enumerate(rungs):
+    points, along = scene.rung_lines()
+    for k, (p, u) in enumerate(zip(points, along, strict=True)):
+        ends = _vec(*(p - width * u), *(p + width * u))
         lines.append(
-            f'    <geom name="rung{k}" type="capsule" fromto="{_vec(d, -width, z, d, width, z)}" '
+            f'    <geom name="rung{k}" type="capsule" fromto="{ends}" '
             f'size="{_f(rung_r)}" conaffinity="1" rgba="0.6 0.6 0.65 1"/>'
         )
     lines += _robot(scene, sides, reach)
@@ -193,18 +282,20 @@ def _robot(scene: Scene, sides: FloatArray, reach: float) -> list[str]:
     hook = scene.hook
     half_t = m.body_thickness_m / 2.0
     r_body = m.body_radius_m
-    body_i = m.body_mass_kg * (3 * r_body * r_body + (2 * half_t) ** 2) / 12.0
+    scale = 1.0 if scene.perturbation is None else scene.perturbation.mass_scale
+    body_m = m.body_mass_kg * scale
+    body_i = body_m * (3 * r_body * r_body + (2 * half_t) ** 2) / 12.0
     out = [
         f'    <body name="body" pos="{_vec(0.0, 0.0, scene.base_height_m)}">',
         '      <freejoint name="root"/>',
-        f'      <inertial pos="0 0 0" mass="{_f(m.body_mass_kg)}" '
-        f'diaginertia="{_vec(m.body_mass_kg * r_body * r_body / 2, body_i, body_i)}"/>',
+        f'      <inertial pos="0 0 0" mass="{_f(body_m)}" '
+        f'diaginertia="{_vec(body_m * r_body * r_body / 2, body_i, body_i)}"/>',
         f'      <geom name="body" type="cylinder" fromto="{_vec(-half_t, 0, 0, half_t, 0, 0)}" '
         f'size="{_f(max(r_body, 0.03))}" rgba="0.2 0.3 0.6 1"/>',
         '      <site name="body" pos="0 0 0" size="0.005"/>',
     ]
     links = (m.coxa_m, m.femur_m, m.tibia_m)
-    masses = m.link_masses_kg
+    masses = tuple(mass * scale for mass in m.link_masses_kg)
     q_lo, q_hi = m.joint_min_rad, m.joint_max_rad
     hw = hook.half_width_m
     for i in range(N_LEGS):
@@ -257,6 +348,7 @@ def _actuators(scene: Scene) -> list[str]:
     servo = scene.servo
     m = scene.model
     stall = servo.stall_torque_nm
+    stiff = scene.stiffness()
     out = ["  <actuator>"]
     for i in range(N_LEGS):
         for k in range(N_JOINTS):
@@ -267,7 +359,7 @@ def _actuators(scene: Scene) -> list[str]:
                 )
             else:
                 out.append(
-                    f'    <position name="{name}" joint="{name}" kp="{_f(servo.kp)}" '
+                    f'    <position name="{name}" joint="{name}" kp="{_f(servo.kp * stiff[i, k])}" '
                     f'ctrlrange="{_vec(m.joint_min_rad[k], m.joint_max_rad[k])}" '
                     f'forcerange="{_vec(-stall, stall)}"/>'
                 )

@@ -59,11 +59,14 @@ class ServoModel:
         """Spring rate: the stall torque over the compliance slope [N·m/rad] (slope 32: 22.6)."""
         return self.stall_torque_nm / (self.compliance.slope * RAD_PER_COUNT)
 
-    def torque(self, goal: FloatArray, seen: FloatArray) -> FloatArray:
-        """Realistic-mode torque [N·m] for goal and (quantised) seen angles, any shape."""
+    def torque(
+        self, goal: FloatArray, seen: FloatArray, stiffness: FloatArray | float = 1.0
+    ) -> FloatArray:
+        """Realistic-mode torque [N·m] for goal and (quantised) seen angles, any shape;
+        ``stiffness`` scales each servo's slope (a unit stiffer or softer than the nominal)."""
         err_counts = (goal - seen) / RAD_PER_COUNT
         mag = np.abs(err_counts) - self.compliance.margin
-        ramp = mag * (self.stall_torque_nm / self.compliance.slope)
+        ramp = mag * (self.stall_torque_nm / self.compliance.slope) * stiffness
         punch = self.compliance.punch / 1023.0 * self.stall_torque_nm
         out = np.minimum(np.maximum(ramp, punch), self.stall_torque_nm)
         out = np.where(mag > 0.0, out, 0.0)

@@ -15,8 +15,10 @@ __all__ = [
     "add_geometry_option",
     "add_set_option",
     "model_from_args",
+    "perturbation_from_args",
     "print_json",
     "refuse_overwrite",
+    "stop_note",
     "table",
     "verb_parser",
 ]
@@ -115,6 +117,42 @@ def add_experiment_options(parser: argparse.ArgumentParser) -> None:
         "--rungs", type=int, default=3, metavar="N", help="climb: rungs to climb (default 3)"
     )
     parser.add_argument("--l", type=float, metavar="MM", help="rung spacing [mm] (default 300)")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        metavar="N",
+        help="simulation: perturb the world by seed N >= 1 (rungs, ladder tilt, mass, servo "
+        "compliance, start posture; docs/simulation.md); default: the nominal world",
+    )
+
+
+def perturbation_from_args(args: argparse.Namespace, rungs: int) -> Any:
+    """The drawn world of ``--seed`` for a run of ``rungs`` rungs climbed, or None."""
+    seed = getattr(args, "seed", None)
+    if seed is None:
+        return None
+    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
+
+    if getattr(args, "backend", "sim") != "sim":
+        raise ParameterError(
+            f"--seed {seed} with --backend {args.backend}",
+            "a seed perturbs the simulated world: drop --seed on the robot",
+        )
+    from sim.mjcf import scene_rungs  # noqa: PLC0415 (MuJoCo only when simulating)
+    from sim.perturb import draw  # noqa: PLC0415
+
+    return draw(seed, scene_rungs(rungs))
+
+
+def stop_note(summary: dict[str, Any]) -> str | None:
+    """One line for stderr when a climb ended before its last lift (None otherwise)."""
+    stop = summary.get("gait_stop")
+    climbed = summary.get("rungs_climbed")
+    if climbed is None or stop == "done":
+        return None
+    fell = summary.get("stop_reason") if summary.get("fell") else None
+    why = fell or stop or summary.get("stop_reason") or "the run's tick budget ran out"
+    return f"warning: the climb stopped after {climbed} rung(s): {why}"
 
 
 def experiment_from_args(

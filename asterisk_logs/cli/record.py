@@ -13,7 +13,9 @@ from asterisk_logs.cli.common import (
     add_set_option,
     experiment_from_args,
     model_from_args,
+    perturbation_from_args,
     print_json,
+    stop_note,
     verb_parser,
 )
 from asterisk_logs.errors import ParameterError
@@ -27,6 +29,7 @@ if TYPE_CHECKING:
     from asterisk_logs.geometry import RobotModel
     from asterisk_logs.scenarios import Scenario
     from recorder.record import RecordResult
+    from sim.perturb import Perturbation
 
 __all__ = ["register"]
 
@@ -81,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not args.force:
         raise ParameterError(f"{out} exists", "choose another --out or add --force")
     model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
+    world = perturbation_from_args(args, scenario.rungs)
     progress = None
     if not args.no_progress and sys.stderr.isatty():
         from tqdm import tqdm  # noqa: PLC0415
@@ -109,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         for o in observers:
             o(event)
 
-    result = _record(args, model, controller, scenario, out, observe if observers else None)
+    result = _record(args, model, controller, scenario, out, observe if observers else None, world)
     if live is not None:
         live.flush()
         live.rec.flush()
@@ -126,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
             f"wrote {result.path}: {result.outcome.ticks} ticks, {result.messages} messages "
             f"({reason}{rose})"
         )
+    note = stop_note(result.summary)
+    if note is not None:
+        print(note, file=sys.stderr)
     return 0
 
 
@@ -136,6 +143,7 @@ def _record(  # noqa: PLR0917 (internal)
     scenario: Scenario,
     out: Path,
     progress: Callable[[TickEvent], None] | None,
+    world: Perturbation | None = None,
 ) -> RecordResult:
     """Record on the backend the arguments name."""
     from recorder.record import record_sim  # noqa: PLC0415
@@ -173,6 +181,7 @@ def _record(  # noqa: PLR0917 (internal)
             scenario,
             out,
             realistic=args.realistic,
+            perturbation=world,
             geometry_path=args.geometry,
             flush_interval_s=args.flush_interval,
             progress=progress,

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from typing import Any
 
 from asterisk_logs.cli.common import (
@@ -11,7 +13,9 @@ from asterisk_logs.cli.common import (
     add_set_option,
     experiment_from_args,
     model_from_args,
+    perturbation_from_args,
     print_json,
+    stop_note,
     table,
     verb_parser,
 )
@@ -58,12 +62,16 @@ def run(args: argparse.Namespace) -> int:
     from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only for this verb)
 
     model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
-    result = simulate(model, controller, scenario, realistic=args.realistic)
+    world = perturbation_from_args(args, scenario.rungs)
+    result = simulate(model, controller, scenario, realistic=args.realistic, perturbation=world)
     summary = result.summary
     if args.json:
         print_json(summary)
     else:
         print(_text(summary))
+    note = stop_note(summary)
+    if note is not None:
+        print(note, file=sys.stderr)
     return 0
 
 
@@ -85,6 +93,14 @@ def _text(s: dict[str, Any]) -> str:
         f"{s['saturated_fraction'] * 100:.1f} % of ticks; "
         f"{s['sim_time_s']:.1f} s simulated in {s['wall_s']:.2f} s ({s['rtf']}x real time)"
     )
+    if s.get("perturbation"):
+        w = s["perturbation"]
+        tail += (
+            f"\nperturbed world, seed {w['seed']}: ladder yaw "
+            f"{math.degrees(w['ladder_yaw_rad']):+.2f} deg, pitch "
+            f"{math.degrees(w['ladder_pitch_rad']):+.2f} deg, mass x{w['mass_scale']:.3f} "
+            "(every value: --json)"
+        )
     if "rungs_climbed" in s:
         right = {
             True: "every hook seated on its rung",

@@ -71,6 +71,8 @@ class FootSpaceController:
         self.body_distance_m = model.ladder.body_distance_m
         #: Commanded foot positions (18 floats, leg-major); empty until reset.
         self._p_d_flat: Flat = []
+        #: Each leg's J1 angle since the reset [rad] (:attr:`holds_j1`).
+        self._plane: Flat = []
         #: Each foot's measured x at the first step after the last reset [m].
         self._p_x0: Flat = []
         self._z_ref = 0.0
@@ -103,6 +105,8 @@ class FootSpaceController:
         p = self._k.forward(q)
         held = p if q_commanded is None else self._k.forward(np.asarray(q_commanded, np.float64))
         self._p_d_flat = held.ravel().tolist()
+        q_held = q if q_commanded is None else np.asarray(q_commanded, np.float64)
+        self._plane = q_held[:, 0].tolist()
         self._p_x0 = []  # the first step's measured feet
         self._z_ref = self.initial_reference(p)
         self._tick = 0
@@ -111,6 +115,12 @@ class FootSpaceController:
     def initial_reference(self, p: FloatArray) -> float:
         """Reference height z_ref at reset [m] (the previous method overrides it)."""
         return 0.0
+
+    @property
+    def holds_j1(self) -> bool:
+        """Whether J1 holds its angle of the reset (parameter ``j1_hold``; paper IV-A: the
+        body moves by J2 and J3) instead of following the feet's y."""
+        return float(getattr(self.params, "j1_hold", 0.0)) == 1.0
 
     @property
     def needs_start(self) -> bool:
@@ -138,6 +148,7 @@ class FootSpaceController:
         else:
             self._p_x0 = []
         self._p_d_flat = np.asarray(state.p_d, dtype=np.float64).ravel().tolist()
+        self._plane = np.asarray(state.q_cmd, dtype=np.float64)[:, 0].tolist()
         self._z_ref = float(state.z_ref)
         self._tick = int(state.tick) + 1
         self._state = state
@@ -211,7 +222,8 @@ class FootSpaceController:
         overridden = u is None
         if u is None:
             u = self._numpy_update(feet, support, e, p_d, d_move, z_ref)
-        # Step 9: joint commands by inverse kinematics; the J1 branch follows the measured q1.
+        # Step 9: joint commands by inverse kinematics: J1 held (j1_hold), or its branch
+        # following the measured q1.
         target = p_d.copy()
         target[0::3] = u.p_dx
         target[2::3] = u.p_dz
@@ -221,7 +233,8 @@ class FootSpaceController:
                 f"({_first_bad(target)})",
                 "check the overridden step methods of the controller for division by zero",
             )
-        q_cmd, reachable = tk.inverse(target, q_flat[0::3])
+        hold = self.holds_j1
+        q_cmd, reachable = tk.inverse(target, self._plane if hold else q_flat[0::3], hold)
         if not all(reachable):
             # Anti-windup: command what the leg can reach, not a target that runs away.
             for leg, ok in enumerate(reachable):
@@ -299,7 +312,11 @@ class FootSpaceController:
         target = np.array(p_d_prev)
         target[..., 0] = u.p_dx
         target[..., 2] = u.p_dz
-        sol = k.inverse(target, q[..., 0], with_excess=False)
+        hold = self.holds_j1
+        if hold and not self._plane:
+            raise ValueError(f"{self.name}: forced() holds J1: reset() or restore() it first")
+        ref = np.broadcast_to(np.array(self._plane), q.shape[:-1]) if hold else q[..., 0]
+        sol = k.inverse(target, ref, with_excess=False, planar=hold)
         reachable = sol.reachable
         ticks, legs = np.nonzero(~reachable)
         if len(ticks):  # anti-windup: the reached foot, for the clamped legs only

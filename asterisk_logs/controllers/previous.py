@@ -62,11 +62,24 @@ class PreviousParams(ControllerParams):
         "0 = K3 x (p̂_dz3 - p_z3) as eq. (11) is printed",
     )
 
-    #: Logs recorded before ``balance_load`` existed ran the printed term.
-    legacy: ClassVar[dict[str, float]] = {"balance_load": 0.0}
+    j1_hold: float = param(
+        1.0,
+        "1",
+        "paper IV-A (the body moves up by the second and the third joints only): 1 = each "
+        "leg's J1 holds the angle it had when the controller took over and the feet move in "
+        "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
+        "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
+        "rung passes that joint's height (docs/gait.md)",
+    )
+
+    #: Logs recorded before ``balance_load`` and ``j1_hold`` existed ran the printed term and
+    #: the free 3-D IK.
+    legacy: ClassVar[dict[str, float]] = {"balance_load": 0.0, "j1_hold": 0.0}
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.j1_hold not in (0.0, 1.0):
+            raise ParameterError(f"j1_hold = {self.j1_hold}", "give 1 (on) or 0 (off)")
         if self.balance_load not in (0.0, 1.0):
             raise ParameterError(
                 f"balance_load = {self.balance_load}",

@@ -90,9 +90,24 @@ class ProposedParams(ControllerParams):
         "average: the displacement there pressed hooks onto a prong at 245-255 mm; 0 = as printed",
     )
 
-    #: Logs recorded before ``x_limit``, ``d_ramp`` and ``x_follow`` existed ran eqs. (8)/(9)
-    #: as printed.
-    legacy: ClassVar[dict[str, float]] = {"x_limit": 0.0, "d_ramp": 0.0, "x_follow": 0.0}
+    j1_hold: float = param(
+        1.0,
+        "1",
+        "paper IV-A (the body moves up by the second and the third joints only): 1 = each "
+        "leg's J1 holds the angle it had when the controller took over and the feet move in "
+        "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
+        "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
+        "rung passes that joint's height (docs/gait.md)",
+    )
+
+    #: Logs recorded before ``x_limit``, ``d_ramp``, ``x_follow`` and ``j1_hold`` existed ran
+    #: eqs. (8)/(9) as printed and the free 3-D IK.
+    legacy: ClassVar[dict[str, float]] = {
+        "x_limit": 0.0,
+        "d_ramp": 0.0,
+        "x_follow": 0.0,
+        "j1_hold": 0.0,
+    }
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -106,6 +121,8 @@ class ProposedParams(ControllerParams):
             raise ParameterError(f"x_limit = {self.x_limit}", "give 1 (on) or 0 (off)")
         if self.x_follow not in (0.0, 1.0):
             raise ParameterError(f"x_follow = {self.x_follow}", "give 1 (on) or 0 (off)")
+        if self.j1_hold not in (0.0, 1.0):
+            raise ParameterError(f"j1_hold = {self.j1_hold}", "give 1 (on) or 0 (off)")
         if not (self.d_ramp >= 0 and math.isfinite(self.d_ramp)):
             raise ParameterError(
                 f"d_ramp = {self.d_ramp} samples", "give 0 (d at once) or more (default 200)"

@@ -84,6 +84,8 @@ class ClimbGait(LegTransfer):
         self.name = inner.name
         self._k = kinematics(self.model)
         self._tk = self._k.tick
+        #: J1 holds its angle and every move is in the leg planes (the controller's j1_hold).
+        self._planar = inner.holds_j1
         dt = CONTROL_PERIOD_NS * 1e-9
         self._swing_step = self.gait.swing_speed * dt
         self._approach_step = self.gait.approach_speed * dt
@@ -204,7 +206,10 @@ class ClimbGait(LegTransfer):
             self._seat_tick(feet, support, e)
         self._regulate(feet, support, e)
         target = list(self._p_d)
-        q_cmd, reachable = self._tk.inverse(target, q_flat[0::3])
+        if self._planar:  # J1 held at its command (paper IV-A), the feet in those planes
+            q_cmd, reachable = self._tk.inverse(target, self._q_cmd[0::3], True)
+        else:
+            q_cmd, reachable = self._tk.inverse(target, q_flat[0::3])
         self._q_cmd = q_cmd
         stance = [1.0 if r == _STANCE else 0.0 for r in self._role]
         e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]

@@ -62,6 +62,7 @@ class TransferPlanning:
     _retract: bool
     _swing_step: float
     _approach_step: float
+    _planar: bool
 
     def _fault(self, text: str) -> None:
         self.stop_reason = f"gait fault: {text}"
@@ -80,7 +81,7 @@ class TransferPlanning:
         targets = list(self._p_d)
         targets[3 * leg] = point[0]
         targets[3 * leg + 2] = point[1]
-        q, _ = self._tk.inverse(targets, self._q_cmd[0::3])
+        q, _ = self._tk.inverse(targets, self._q_cmd[0::3], self._planar)
         foot = self._tk.foot(leg, q)
         return foot[0], foot[2]
 
@@ -150,7 +151,7 @@ class TransferPlanning:
         targets = list(self._p_d)
         targets[3 * leg] = point[0]
         targets[3 * leg + 2] = point[1]
-        q, _ = self._tk.inverse(targets, self._q_cmd[0::3])
+        q, _ = self._tk.inverse(targets, self._q_cmd[0::3], self._planar)
         _, support = self._tk.forward(q)
         return support[2 * leg], support[2 * leg + 1]
 
@@ -159,7 +160,7 @@ class TransferPlanning:
         targets = list(self._p_d)
         targets[3 * leg] = point[0]
         targets[3 * leg + 2] = point[1]
-        q, ok = self._tk.inverse(targets, self._q_cmd[0::3])
+        q, ok = self._tk.inverse(targets, self._q_cmd[0::3], self._planar)
         return ok[leg] == 1.0 and abs(q[3 * leg + 2]) >= bend
 
     def _plan_swing(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:

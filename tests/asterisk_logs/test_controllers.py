@@ -376,7 +376,7 @@ def test_previous_method_follows_eq10_and_eq11(balance_load: float) -> None:
 
 
 def test_previous_method_reading_is_validated() -> None:
-    assert PreviousParams().balance_load == 1.0 and PreviousParams.legacy == {"balance_load": 0.0}
+    assert PreviousParams().balance_load == 1.0 and PreviousParams.legacy["balance_load"] == 0.0
     with pytest.raises(ParameterError, match="balance_load"):
         make_controller("previous", MODEL, {"balance_load": "0.5"})
 

@@ -256,3 +256,46 @@ def test_ik_is_continuous_along_the_lift(model: RobotModel, kin: Kinematics) -> 
     # Continuous: halving the spacing of the targets roughly halves the largest step
     # (a jump would not shrink).
     assert steps[1] < 0.6 * steps[0]
+
+
+# ------------------------------------------------------------------ planar (J1 held)
+
+
+@SETTINGS
+@given(u=unit_arrays, shift=hnp.arrays(np.float64, N_LEGS, elements=st.floats(-0.01, 0.01)))
+def test_planar_ik_holds_j1_and_reaches_the_target_in_its_plane(
+    kin: Kinematics, u: np.ndarray, shift: np.ndarray
+) -> None:
+    """J1 stays at the reference; a target moved out of the leg plane (along its normal) is
+    reached at its projection: the same x and the same distance along u(psi) from J1."""
+    q = _scale(kin, u, elbow_branch=True)
+    p = kin.forward(q)
+    psi = kin.phi + q[:, 0]
+    normal = np.column_stack((np.zeros(N_LEGS), np.cos(psi), -np.sin(psi)))
+    sol = kin.inverse(p + shift[:, None] * normal, q1_ref=q[:, 0], planar=True)
+    assert np.array_equal(sol.q[:, 0], q[:, 0])
+    assert np.max(np.abs(kin.forward(sol.q) - p)) < 1e-9
+    assert sol.reachable.all()
+    # The float path of one tick gives the same angles.
+    flat, ok = kin.tick.inverse(
+        (p + shift[:, None] * normal).ravel().tolist(), q[:, 0].tolist(), True
+    )
+    assert np.allclose(np.reshape(flat, (N_LEGS, 3)), sol.q, atol=1e-12, rtol=0.0)
+    assert ok == sol.reachable.astype(float).tolist()
+
+
+def test_a_foot_passing_beside_the_j1_axis_turns_j1_only_in_free_ik(kin: Kinematics) -> None:
+    """Leg 0 in a lift: its foot goes down past its J1's height (the rung passes the body
+    centre). 4 mm beside the J1 axis the free IK turns J1 by tens of degrees to follow the
+    foot's y; held, J1 does not move and the foot stays in its plane."""
+    z = np.linspace(kin.j1_z[0] + 0.03, kin.j1_z[0] - 0.03, 61)
+    targets = np.zeros((len(z), N_LEGS, 3))
+    targets[..., 0] = 0.1
+    targets[..., 1] = kin.j1_y + np.array([0.004, 0, 0, 0, 0, 0])
+    targets[..., 2] = kin.j1_z[None, :] + 0.2 * np.where(np.arange(N_LEGS) < 3, 1.0, -1.0)
+    targets[:, 0, 2] = z
+    free = kin.inverse(targets, q1_ref=np.broadcast_to(kin.q1_ref, (len(z), N_LEGS)))
+    held = kin.inverse(targets, np.broadcast_to(kin.q1_ref, (len(z), N_LEGS)), planar=True)
+    assert np.ptp(free.q[:, 0, 0]) > math.radians(60)
+    assert np.ptp(held.q[:, 0, 0]) == 0.0
+    assert np.allclose(kin.forward(held.q)[:, 0, 1], kin.j1_y[0])

@@ -163,7 +163,9 @@ def test_a_hook_beside_its_rung_is_not_seated(model: RobotModel) -> None:
         centre = rungs - offsets
         base = centre + np.array([0.01, 0.0])
         hooks = np.array(expected)
-        return Truth(0, np.zeros(3), np.array([1.0, 0, 0, 0]), zero, hooks, 0.0, centre, base)
+        return Truth(
+            0, np.zeros(3), np.array([1.0, 0, 0, 0]), zero, hooks, 0.0, centre, base, np.zeros(6)
+        )
 
     seated = np.tile([0.0025, 0.0], (6, 1))
     beside = seated.copy()
