@@ -4,6 +4,7 @@ from __future__ import annotations
 
 __all__ = [
     "AsteriskError",
+    "ControllerError",
     "GeometryError",
     "MeasurementError",
     "ParameterError",
@@ -22,6 +23,10 @@ class AsteriskError(Exception):
         self.problem = problem
         self.fix = fix
         super().__init__(f"{problem}; {fix}" if fix else problem)
+
+
+class ControllerError(AsteriskError):
+    """A controller raised, or returned commands or a state record the loop cannot use."""
 
 
 class GeometryError(AsteriskError):
