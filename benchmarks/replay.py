@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from asterisk_logs.backend import CONTROL_PERIOD_NS
 from asterisk_logs.log.load import open_log
+from replay import modes
 from replay import replay as rp
 from replay.views import LEG_COLORS, build_recording
 
@@ -84,7 +85,7 @@ def _part(name: str, path: Path, rrlog_ticks: int, tmp: Path) -> dict[str, Any]:
         for _ in range(repeats):
             ctl = rp.build_controller(inputs, None, {})
             t0 = time.perf_counter()
-            values = rp._free(inputs, ctl)[0]
+            values = modes.free(inputs, ctl)[0]
             best = min(best, time.perf_counter() - t0)
         out["s"] = best
         out["identical"] = values.tobytes() == inputs.values.tobytes()
@@ -93,7 +94,7 @@ def _part(name: str, path: Path, rrlog_ticks: int, tmp: Path) -> dict[str, Any]:
         for _ in range(repeats):
             ctl = rp.build_controller(inputs, None, {})
             t0 = time.perf_counter()
-            rp._forced(inputs, ctl)
+            modes.forced(inputs, ctl)
             best = min(best, time.perf_counter() - t0)
         out["s"] = best
     elif name == "view":

@@ -49,7 +49,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
             z_ref=float(result.z_ref[t]),
             role=None if result.role is None else tuple(int(r) for r in result.role[t]),
         )
-        q_cmd = state.q_cmd
+        q_cmd = state.q_cmd if result.commands is None else result.commands[t].reshape(6, 3)
         sent = k.clamp(q_cmd)
         replaced["/controller/state"].append(
             (t_ns, state_enc.encode(t_ns, state, int(phases[t]), bool(held[t])))

@@ -5,8 +5,12 @@
   controller with the logged parameters reproduces every logged state bit for bit.
 * ``forced``: before each tick the controller's memory is set from the logged state of the tick
   before, so each row is the new controller's one-step answer to the logged situation, with no
-  drift; evaluated vectorised over the whole log (``FootSpaceController.forced``). Its numpy
+  drift; evaluated vectorised over the whole log (``FootSpaceController.forced``) unless the
+  controller has its own ``step()``, which then runs tick by tick after ``restore()``. Its numpy
   kinematics may differ from the step path in the last bits.
+
+Both run the controller as the control loop does (:mod:`replay.modes`): an exception, or
+commands or a state that are not finite, stop the replay with an error naming the tick.
 * ``resim``: the logged scenario re-run closed loop in the simulator with the new controller
   (see :func:`resimulate`).
 
@@ -19,10 +23,9 @@ any other code is refused (its code is never imported), and the user gives the c
 
 from __future__ import annotations
 
-import array
-import gc
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,27 +35,29 @@ import pandas as pd
 
 from asterisk_logs.controllers import REGISTRY, NotBuiltinError, make_controller
 from asterisk_logs.controllers.base import Controller
-from asterisk_logs.controllers.footspace import FootSpaceController
-from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SIZE, ControllerState
-from asterisk_logs.errors import AsteriskError
+from asterisk_logs.controllers.state import STATE_LAYOUT
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import Log, _state_columns, open_log
 from asterisk_logs.log.model import recorded_model
+from replay import modes
+from replay.errors import ReplayError
 
-__all__ = ["ReplayError", "ReplayInputs", "ReplayResult", "load_inputs", "replay"]
+__all__ = [
+    "ReplayError",
+    "ReplayInputs",
+    "ReplayResult",
+    "check_tolerance",
+    "compare",
+    "load_inputs",
+    "replay",
+]
 
 MODES = ("free", "forced", "resim")
-#: Ticks per vectorised block of forced replay: fits the caches (measured best of 256-40,000).
-FORCED_BLOCK = 2048
 #: |Δ| above this counts as a divergence in the report (m, rad, 1).
 DEFAULT_TOLERANCE = 1e-9
 _SCALARS = ("e_zsum", "z_ref")
-
-
-class ReplayError(AsteriskError):
-    """A log cannot be replayed (missing channels, bad controller)."""
 
 
 @dataclass(frozen=True)
@@ -70,6 +75,9 @@ class ReplayInputs:
     log_time_ns: np.ndarray
     controller_ref: str
     params: dict[str, float]
+    #: (T, 18) the commands step() returned on those ticks (/joint_commands/requested), or
+    #: None for a log without that channel.
+    q_requested: FloatArray | None = None
 
 
 def load_inputs(path: str | Path) -> ReplayInputs:
@@ -93,7 +101,14 @@ def load_inputs(path: str | Path) -> ReplayInputs:
     at = np.searchsorted(js_times, times)
     if np.any(at >= len(js_times)) or np.any(js_times[np.minimum(at, len(js_times) - 1)] != times):
         raise ReplayError(f"{path}: a controller state has no joint reading", "record it again")
-    q = joints[[f"position/{n}" for n in schema.JOINT_NAMES]].to_numpy()[at].reshape(-1, 6, 3)
+    columns = [f"position/{n}" for n in schema.JOINT_NAMES]
+    q = joints[columns].to_numpy()[at].reshape(-1, 6, 3)
+    q_requested = None
+    if "/joint_commands/requested" in log.topics:
+        req = log.frame("/joint_commands/requested")
+        req_at = np.searchsorted(req.index.to_numpy(), times)
+        if len(req) and np.all(req_at < len(req)) and np.array_equal(req.index[req_at], times):
+            q_requested = req[columns].to_numpy()[req_at]
     names = [("e_norm" if n == "E" else n) for n, _ in STATE_LAYOUT]
     values = np.concatenate([state[n].reshape(len(state), -1) for n in names], axis=1)
     return ReplayInputs(
@@ -108,6 +123,7 @@ def load_inputs(path: str | Path) -> ReplayInputs:
         log_time_ns=times,
         controller_ref=meta.get("ref", "proposed"),
         params=params,
+        q_requested=q_requested,
     )
 
 
@@ -194,6 +210,8 @@ class ReplayResult:
     #: A gait's phase index and per-leg roles of each replayed tick (None: a plain controller).
     phase: np.ndarray | None = None
     role: np.ndarray | None = None
+    #: (T, 18) the commands the controller's step() returned (None: those of ``values``).
+    commands: FloatArray | None = None
 
     def frame(self) -> pd.DataFrame:
         """The replayed /controller/state as a DataFrame, with the loader's columns and index."""
@@ -234,138 +252,21 @@ def state_frame(
     return frame
 
 
-_Replayed = tuple[FloatArray, FloatArray, FloatArray, np.ndarray | None, np.ndarray | None]
-
-
-def _free(inputs: ReplayInputs, ctl: Controller) -> _Replayed:
-    n = len(inputs.q)
-    ctl.reset(inputs.q[0])
-    advance = getattr(ctl, "advance", None)
-    if advance is None:  # a Controller that is not a FootSpaceController: the protocol's step()
-        values = np.empty((n, STATE_SIZE))
-        e_zsum = np.empty(n)
-        z_ref = np.empty(n)
-        gait = getattr(ctl, "gait", None) is not None
-        phase = np.zeros(n, dtype=np.uint8) if gait else None
-        role = np.zeros((n, 6), dtype=np.uint8) if gait else None
-        for t in range(n):
-            ctl.step(inputs.q[t], float(inputs.d_move[t]))
-            st = ctl.state
-            values[t], e_zsum[t], z_ref[t] = st.values, st.e_zsum, st.z_ref
-            if phase is not None and role is not None and st.phase is not None and st.role:
-                phase[t] = st.phase
-                role[t] = st.role
-            ended = getattr(ctl, "stop_reason", None)
-            if ended is not None and t + 1 < n:
-                raise ReplayError(
-                    f"the gait ended at tick {t} ({ended}), the log goes on to {n - 1}",
-                    "the changed controller climbs differently on these measurements: compare "
-                    "it closed loop with --mode resim",
-                )
-        return values, e_zsum, z_ref, phase, role
-    # The step's own float path, the angles flattened once, the results gathered in one buffer.
-    flat = array.array("d")
-    sums: list[float] = []
-    refs: list[float] = []
-    # The loop allocates only short-lived lists: the cyclic GC would rescan the 18-float rows
-    # of the whole log at every collection for nothing (measured: 385x -> 520x real time).
-    finite = bool(np.isfinite(inputs.q).all() and np.isfinite(inputs.d_move).all())
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for q, d_move in zip(inputs.q.reshape(n, -1).tolist(), inputs.d_move.tolist(), strict=True):
-            v, s, r = advance(q, d_move, finite)
-            flat.extend(v)
-            sums.append(s)
-            refs.append(r)
-    finally:
-        if enabled:
-            gc.enable()
-    return (
-        np.frombuffer(flat, dtype=np.float64).reshape(n, STATE_SIZE),
-        np.array(sums),
-        np.array(refs),
-        None,
-        None,
-    )
-
-
-def _forced(inputs: ReplayInputs, ctl: Controller) -> _Replayed:
-    if getattr(ctl, "gait", None) is not None:
-        raise ReplayError(
-            f"{inputs.log.path} is a climb: forced replay restores a controller from each "
-            "logged record, and the gait's memory (swing paths, tries) is not in it",
-            "replay climbs with --mode free or --mode resim",
-        )
-    forced = getattr(ctl, "forced", None)
-    n = len(inputs.q)
-    # Tick 0: from reset, as the recording did.
-    ctl.reset(inputs.q[0])
-    ctl.step(inputs.q[0], float(inputs.d_move[0]))
-    first = ctl.state
-    if n == 1:
-        return (
-            first.values[None].copy(),
-            np.array([first.e_zsum]),
-            np.array([first.z_ref]),
-            None,
-            None,
-        )
-    p_d = inputs.values[:-1, 18:36].reshape(-1, 6, 3)
-    if forced is not None:
-        # The measured feet and supporting directions of each tick are in its logged state.
-        p = inputs.values[1:, 0:18].reshape(-1, 6, 3)
-        s_d = inputs.values[1:, 72:84].reshape(-1, 6, 2)
-        # In blocks that stay in the CPU caches: the elementwise passes are memory bound.
-        args = (inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:], p, s_d)
-        since = inputs.tick[1:].astype(np.float64)  # samples since the reset at tick 0
-        full = np.empty((n, STATE_SIZE + 2))
-        full[0, :STATE_SIZE] = first.values
-        full[0, STATE_SIZE:] = (first.e_zsum, first.z_ref)
-        for i in range(0, n - 1, FORCED_BLOCK):
-            block = slice(i, i + FORCED_BLOCK)
-            forced(
-                *(a[block] for a in args),
-                out=full[1 + i : 1 + i + FORCED_BLOCK],
-                since_reset=since[block],
-            )
-        values, e_zsum, z_ref = full[:, :STATE_SIZE], full[:, STATE_SIZE], full[:, STATE_SIZE + 1]
-        return values, e_zsum, z_ref, None, None
-    # A controller without a vectorised path: restore and step each tick.
-    values = np.empty((n, STATE_SIZE))
-    e_zsum = np.empty(n)
-    z_ref = np.empty(n)
-    values[0], e_zsum[0], z_ref[0] = first.values, first.e_zsum, first.z_ref
-    for t in range(1, n):
-        if isinstance(ctl, FootSpaceController):  # it remembers its start (tick 0)
-            ctl.restore(_state(inputs, t - 1), start=first)
-        else:  # a user's Controller need not
-            ctl.restore(_state(inputs, t - 1))
-        ctl.step(inputs.q[t], float(inputs.d_move[t]))
-        values[t], e_zsum[t], z_ref[t] = ctl.state.values, ctl.state.e_zsum, ctl.state.z_ref
-    return values, e_zsum, z_ref, None, None
-
-
-def _state(inputs: ReplayInputs, t: int) -> ControllerState:
-    return ControllerState(
-        tick=int(inputs.tick[t]),
-        values=np.array(inputs.values[t]),
-        f_x1=0.0,
-        f_x2=0.0,
-        e_zsum=float(inputs.e_zsum[t]),
-        d_move=float(inputs.d_move[t]),
-        z_ref=float(inputs.z_ref[t]),
-    )
-
-
 def compare(
     inputs: ReplayInputs,
     values: FloatArray,
     e_zsum: FloatArray,
     z_ref: FloatArray,
     tolerance: float = DEFAULT_TOLERANCE,
+    *,
+    commands: FloatArray | None = None,
 ) -> dict[str, Any]:
-    """Per signal (and leg): max |Δ|, RMS Δ, first tick with |Δ| > tolerance; bit identity."""
+    """Per signal (and leg): max |Δ|, RMS Δ, first tick with |Δ| > tolerance; bit identity.
+
+    ``commands`` (T, 18): what step() returned, compared as ``q_cmd_returned`` with the
+    commands the logged controller returned (/joint_commands/requested), when the log has them.
+    """
+    check_tolerance(tolerance)
     signals: dict[str, Any] = {}
     start = 0
     ticks = inputs.tick
@@ -387,6 +288,10 @@ def compare(
         and e_zsum.tobytes() == inputs.e_zsum.tobytes()
         and z_ref.tobytes() == inputs.z_ref.tobytes()
     )
+    if commands is not None and inputs.q_requested is not None:
+        new, old = commands.reshape(-1, 6, 3), inputs.q_requested.reshape(-1, 6, 3)
+        signals["q_cmd_returned"] = _delta(new, old, ticks, tolerance)
+        identical = identical and np.ascontiguousarray(commands).tobytes() == old.tobytes()
     return {
         "identical": bool(identical),
         "ticks": len(values),
@@ -421,6 +326,15 @@ def _delta(new: FloatArray, old: FloatArray, ticks: np.ndarray, tol: float) -> d
     return out
 
 
+def check_tolerance(tolerance: float) -> None:
+    """Refuse a tolerance that is not a finite number >= 0 (NaN and inf hide every divergence)."""
+    if not (isinstance(tolerance, int | float) and math.isfinite(tolerance) and tolerance >= 0):
+        raise ReplayError(
+            f"tolerance {tolerance!r}",
+            f"give --tolerance a finite number >= 0 (default {DEFAULT_TOLERANCE:g})",
+        )
+
+
 def replay(
     path: str | Path,
     reference: str | None = None,
@@ -431,10 +345,12 @@ def replay(
     """Replay ``path`` (module docstring) in ``free`` or ``forced`` mode."""
     if mode not in ("free", "forced"):
         raise ReplayError(f"mode {mode!r}", "choose free or forced (resim: see resimulate)")
+    check_tolerance(tolerance)
     inputs = load_inputs(path)
     ctl = build_controller(inputs, reference, overrides or {})
-    values, e_zsum, z_ref, phase, role = (_free if mode == "free" else _forced)(inputs, ctl)
-    report = compare(inputs, values, e_zsum, z_ref, tolerance)
+    run = modes.free if mode == "free" else modes.forced
+    values, e_zsum, z_ref, phase, role, commands = run(inputs, ctl)
+    report = compare(inputs, values, e_zsum, z_ref, tolerance, commands=commands)
     report |= {
         "mode": mode,
         "source": str(path),
@@ -451,7 +367,7 @@ def replay(
         )
         report["phases_and_roles_identical"] = same
         report["identical"] = bool(report["identical"] and same)
-    return ReplayResult(mode, ctl, values, e_zsum, z_ref, report, inputs, phase, role)
+    return ReplayResult(mode, ctl, values, e_zsum, z_ref, report, inputs, phase, role, commands)
 
 
 def sha256(path: str | Path) -> str:

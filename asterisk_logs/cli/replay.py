@@ -40,8 +40,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk replay``."""
-    from replay.replay import build_controller, load_inputs, replay  # noqa: PLC0415
+    from replay.replay import build_controller, check_tolerance, load_inputs, replay  # noqa: PLC0415
 
+    check_tolerance(args.tolerance)
     if args.out and Path(args.out).exists() and not args.force:
         raise ParameterError(f"{args.out} exists", "choose another --out or add --force")
     if Path(args.out or "").resolve() == Path(args.log).resolve():
