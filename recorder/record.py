@@ -293,6 +293,7 @@ def record_sim(
         observers: list[Observer] = [watch]
         if progress is not None:
             observers.append(progress)
+
         def finish_stalled(reason: str) -> None:
             t = log.last_t_ns
             writer.write_last("/events", t, event_payload(t, ERROR, f"end: {reason}"), STALL_S)

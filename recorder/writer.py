@@ -187,6 +187,20 @@ class LogWriter:
             self._mcap.add_message(channel_id, log_time_ns, payload)
             self.messages += 1
 
+    def write_last(self, topic: str, log_time_ns: int, payload: bytes, timeout_s: float) -> bool:
+        """One message from another thread than the writer's user (a watchdog): gives up
+        (False) when the writer stays busy ``timeout_s``."""
+        if not self._lock.acquire(timeout=timeout_s):
+            return False
+        try:
+            if self._closed:
+                return False
+            self._mcap.add_message(self.channels[topic], log_time_ns, payload)
+            self.messages += 1
+        finally:
+            self._lock.release()
+        return True
+
     def tick_done(self) -> None:
         """Call once per control tick: flushes if the flush interval has passed."""
         if self._clock() - self._last_flush >= self._interval:

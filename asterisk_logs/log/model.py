@@ -17,10 +17,19 @@ def recorded_model(log: Log) -> RobotModel:
 
     The attachment is the geometry file; a run may change the ladder (``--l``: the rung
     spacing), and the ``robot_geometry`` metadata record holds the values it ran with. Raises
-    KeyError without the attachment, :class:`LogFormatError` for a ladder value that is not a
-    positive number.
+    :class:`~asterisk_logs.log.errors.MissingAttachmentError` (a KeyError) without the
+    attachment, :class:`LogFormatError` for an attachment that is not UTF-8 or a ladder value
+    that is not a positive number.
     """
-    model = model_from_text(log.attachment("geometry.toml").decode(), f"{log.path}:geometry.toml")
+    attached = log.attachment("geometry.toml")
+    try:
+        text = attached.decode()
+    except UnicodeDecodeError as err:
+        raise LogFormatError(
+            f"{log.path}: the geometry.toml attachment is not UTF-8 text (byte {err.start})",
+            "record the log again, or give the geometry file with --geometry",
+        ) from err
+    model = model_from_text(text, f"{log.path}:geometry.toml")
     meta = log.metadata.get("robot_geometry", {})
     changes: dict[str, float] = {}
     for f in dataclasses.fields(model.ladder):

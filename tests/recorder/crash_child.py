@@ -1,8 +1,10 @@
 """Child process of the crash tests: record a long hold and report every tick on stdout.
 
-    python crash_child.py OUT.mcap FLUSH_INTERVAL_S
+    python crash_child.py OUT.mcap FLUSH_INTERVAL_S [STALL_AT_TICK]
 
 Prints ``tick <n> <time.monotonic()>`` after the tick's messages were handed to the writer.
+With STALL_AT_TICK, the run stalls forever in that tick (as a controller stuck in its step:
+the main thread never reaches the next tick).
 """
 
 from __future__ import annotations
@@ -19,11 +21,14 @@ from recorder.record import record_sim
 
 def main() -> None:
     out, interval = sys.argv[1], float(sys.argv[2])
+    stall_at = int(sys.argv[3]) if len(sys.argv) > 3 else -1
     model = default_model()
 
     def report(event: TickEvent) -> None:
         print(f"tick {event.tick} {time.monotonic():.6f}", flush=True)
         time.sleep(0.002)  # slow the run to a few hundred ticks per second
+        while event.tick == stall_at:
+            time.sleep(1.0)
 
     print("start", flush=True)
     record_sim(

@@ -28,10 +28,13 @@ FLUSH_S = 0.2
 SLACK_S = 0.15
 
 
-def _start(out: Path) -> tuple[subprocess.Popen[str], list[tuple[int, float]]]:
+def _start(
+    out: Path, stall_at: int | None = None
+) -> tuple[subprocess.Popen[str], list[tuple[int, float]]]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    stall = [] if stall_at is None else [str(stall_at)]
     proc = subprocess.Popen(
-        [sys.executable, str(CHILD), str(out), str(FLUSH_S)],
+        [sys.executable, str(CHILD), str(out), str(FLUSH_S), *stall],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -103,6 +106,48 @@ def test_sigterm_and_sigint_finish_the_file(tmp_path: Path, sig: signal.Signals)
     assert log.damage is None
     msgs = list(log.frame("/events")["msg"])
     assert msgs[-1] == f"end: stopped by {sig.name}"
+
+
+STALL_AT = 30
+
+
+def test_a_stalled_run_is_flushed_on_time_before_a_sigkill(tmp_path: Path) -> None:
+    """Flushes follow the clock: every tick before the stall is on disk though no tick ends."""
+    out = tmp_path / "stalled.mcap"
+    proc, ticks = _start(out, stall_at=STALL_AT)
+    _wait_for_ticks(ticks, STALL_AT + 1)
+    time.sleep(4 * FLUSH_S)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        state = open_log(out).frame("/controller/state")
+    assert list(state["tick"]) == list(range(STALL_AT + 1))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_finishes_the_log_of_a_stalled_run(tmp_path: Path, sig: signal.Signals) -> None:
+    out = tmp_path / "stalled.mcap"
+    proc, ticks = _start(out, stall_at=STALL_AT)
+    _wait_for_ticks(ticks, STALL_AT + 1)
+    proc.send_signal(sig)
+    assert proc.wait(timeout=30) == 128 + sig.value
+    assert proc.stderr is not None
+    assert "did not return from its step" in proc.stderr.read()
+    log = open_log(out, strict=True)  # finished: summary, footer, every CRC
+    assert log.frame("/controller/state")["tick"].max() == STALL_AT
+    assert list(log.frame("/events")["msg"])[-1].startswith(f"end: stopped by {sig.name}")
+
+
+@pytest.mark.parametrize("value", ["inf", "nan", "0", "-1", "1e9"])
+def test_flush_interval_out_of_bounds_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], value: str
+) -> None:
+    out = tmp_path / "run.mcap"
+    argv = ["record", "--scenario", "hold", "--duration", "0.1", "--out", str(out)]
+    assert main([*argv, "--flush-interval", value]) == 2
+    assert "0.01..60 s" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def _chunk_boundaries(path: Path) -> list[int]:
