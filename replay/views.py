@@ -9,6 +9,7 @@ colour per leg in every view. The blueprint titles the views after the paper's f
 from __future__ import annotations
 
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,9 +20,10 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
+from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
-from asterisk_logs.log.load import FIXED_SCHEMAS, Log
+from asterisk_logs.log.load import FIXED_SCHEMAS, Log, LogDamageWarning
 from asterisk_logs.log.model import recorded_model
 from asterisk_logs.log.scan import LogFormatError
 from replay.gait_views import send_gait
@@ -96,7 +98,15 @@ def _frame(
                 f"{log.path}: the {topic} messages are not the asterisk-logs layout",
                 "view shows logs written by asterisk record (schema 1.0 or 1.1)",
             )
-        frame = _CACHE[key] = log.frame(topic)
+        frame = log.frame(topic)
+        if not frame.index.is_monotonic_increasing:  # written out of order: show it in time
+            warnings.warn(
+                f"{log.path}: the {topic} messages are not in time order; shown sorted",
+                LogDamageWarning,
+                stacklevel=2,
+            )
+            frame = frame.sort_index(kind="stable")
+        _CACHE[key] = frame
     if start is None and end is None:
         return frame
     t = frame["time_s"]
@@ -163,10 +173,25 @@ def _world(pos: FloatArray, rot: FloatArray, body_points: FloatArray) -> FloatAr
     return result
 
 
+def _state_in(log: Log, start: float | None, end: float | None) -> pd.DataFrame:
+    """The /controller/state of the window; :class:`ParameterError` if it holds no tick."""
+    state = _frame(log, "/controller/state", start, end)
+    if state.empty:
+        whole = _frame(log, "/controller/state")
+        last = float(whole["time_s"].max()) if len(whole) else 0.0
+        bounds = [f"--{k} {v:g} s" for k, v in (("start", start), ("end", end)) if v is not None]
+        window = f" in {' '.join(bounds)}" if bounds else ""
+        raise ParameterError(
+            f"{log.path} has no controller state{window} ({len(whole)} ticks, 0-{last:.3f} s)",
+            f"give a window inside 0-{last:.3f} s" if len(whole) else "view a recorded run",
+        )
+    return state
+
+
 def _send_run(
     rec: rr.RecordingStream, run: str, log: Log, start: float | None, end: float | None
 ) -> None:
-    state = _frame(log, "/controller/state", start, end)
+    state = _state_in(log, start, end)
     idx = _indexes(state)
     for i in range(6):
         color, leg = LEG_COLORS[i], f"leg{i}"

@@ -7,7 +7,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from asterisk_logs.cli.common import add_set_option, print_json, table, verb_parser
+from asterisk_logs.cli.common import (
+    add_set_option,
+    print_json,
+    refuse_overwrite,
+    table,
+    verb_parser,
+)
 from asterisk_logs.controllers import parse_overrides
 from asterisk_logs.errors import ParameterError
 
@@ -43,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
     from replay.replay import build_controller, check_tolerance, load_inputs, replay  # noqa: PLC0415
 
     check_tolerance(args.tolerance)
-    if args.out and Path(args.out).exists() and not args.force:
-        raise ParameterError(f"{args.out} exists", "choose another --out or add --force")
+    if args.out:
+        refuse_overwrite(Path(args.out), args.force)
     if Path(args.out or "").resolve() == Path(args.log).resolve():
         raise ParameterError("--out is the input log", "write the replay to another file")
     overrides = parse_overrides(args.set)

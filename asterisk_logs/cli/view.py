@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import socket
@@ -10,10 +11,11 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
-from asterisk_logs.cli.common import verb_parser
+from asterisk_logs.cli.common import refuse_overwrite, verb_parser
 from asterisk_logs.errors import AsteriskError, ParameterError
 
 __all__ = ["VIEWER_BIND", "register", "rerun_cli", "spawn_viewer", "stream_to_viewer"]
@@ -43,6 +45,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
     p.add_argument("--start", type=float, metavar="S", help="from this time [s] of each log")
     p.add_argument("--end", type=float, metavar="S", help="to this time [s]")
+    p.add_argument("--force", action="store_true", help="overwrite --save")
     p.set_defaults(func=run)
 
 
@@ -94,8 +97,24 @@ def run(args: argparse.Namespace) -> int:
     from asterisk_logs.log.load import open_log  # noqa: PLC0415
     from replay.views import build_recording  # noqa: PLC0415
 
+    for option in ("start", "end"):
+        value = getattr(args, option)
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise ParameterError(
+                f"--{option} {value}", "give a time [s] from each log's start: finite, >= 0"
+            )
     if args.start is not None and args.end is not None and args.end <= args.start:
         raise ParameterError(f"--end {args.end} <= --start {args.start}", "give end > start")
+    if args.save:
+        save = Path(args.save)
+        if save.suffix != ".rrd":
+            raise ParameterError(f"--save {save} is not an .rrd file", "give FILE.rrd")
+        if not save.parent.is_dir():
+            raise ParameterError(
+                f"--save {save}: the folder {save.parent} does not exist",
+                "create it, or save elsewhere",
+            )
+        refuse_overwrite(save, args.force, "--save")
     logs = [open_log(p, strict=True) for p in args.logs]
     for path, log in zip(args.logs, logs, strict=True):
         if "/controller/state" not in log.topics or "/joint_states" not in log.topics:
@@ -103,7 +122,11 @@ def run(args: argparse.Namespace) -> int:
                 f"{path} has no /controller/state or /joint_states",
                 "view logs written by asterisk record or asterisk replay",
             )
-    rec, bp = build_recording(args.logs, logs, args.start, args.end)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rec, bp = build_recording(args.logs, logs, args.start, args.end)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
     out = Path(args.save) if args.save else None
     if out is None:
         out = Path(tempfile.mkdtemp(prefix="asterisk-view-")) / "view.rrd"
