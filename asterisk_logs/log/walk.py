@@ -53,6 +53,10 @@ _SUMMARY_ONLY = frozenset(
         Opcode.SUMMARY_OFFSET,
     )
 )
+#: Records that belong in the data section only (read wherever they are found).
+_DATA_ONLY = frozenset(
+    int(o) for o in (Opcode.CHUNK, Opcode.MESSAGE, Opcode.ATTACHMENT, Opcode.METADATA)
+)
 _PARSE_ERRORS = (McapError, LogFormatError, struct.error, ValueError, EOFError, OverflowError)
 #: Bytes of a zstd chunk record before its compression string: opcode, length, start and end
 #: time, uncompressed size, CRC, the string's length (4, "zstd").
@@ -86,6 +90,7 @@ class Walker:
         self.data_end = -1
         self.pending_loss = False  # a damaged chunk whose message indexes are not read yet
         self.pending_lost_known = False
+        self.last_start = 7  # start of the last record framed (resyncs search after it)
         self.unknown_loss = False
 
     # ------------------------------------------------------------------ framing
@@ -126,19 +131,29 @@ class Walker:
             return None
         opcode, length = _HEAD.unpack_from(self.buf, pos)
         end: int = pos + 9 + length
-        if opcode not in _KNOWN or end > self.size:
+        misplaced = (opcode == Opcode.FOOTER and end + 8 != self.size) or (
+            opcode == Opcode.DATA_END and length != 4
+        )
+        if opcode not in _KNOWN or end > self.size or misplaced:
             return self._bad_frame(pos, opcode, length)
+        self.last_start = pos
         try:
-            self._record(opcode, pos, self.buf[pos + 9 : end])
+            sound = self._record(opcode, pos, self.buf[pos + 9 : end])
         except _PARSE_ERRORS as err:
             self.problem(f"damaged {_name(opcode)} record at byte {pos} ({err})")
             if opcode in (Opcode.CHUNK, Opcode.MESSAGE):
                 self.unknown_loss = True
-            if not self._plausible(end):
-                nxt = self._next_start(pos)
-                if nxt is None:
-                    return None
-                end = nxt
+            sound = False
+        if not sound:
+            # Its length may be damaged too: resume at the first record its span could hide.
+            found = [
+                x
+                for x in (end if self._plausible(end) else None, self._next_start(pos))
+                if x is not None
+            ]
+            if not found:
+                return None
+            end = min(found)
         if not self.out.problems:
             self.out.good_bytes = end
         if opcode == Opcode.FOOTER:
@@ -154,7 +169,8 @@ class Walker:
             if opcode not in _KNOWN
             else f"its length {length} runs past the end of the file"
         )
-        nxt = self._next_start(pos)
+        # The previous record's length may be what is damaged: a record can hide in its span.
+        nxt = self._next_start(self.last_start)
         if nxt is not None:
             self.problem(f"damaged record at byte {pos} ({why}); resumed at byte {nxt}")
             self.unknown_loss = True
@@ -198,15 +214,18 @@ class Walker:
         return min(good) if good else None
 
     # ------------------------------------------------------------------ records
-    def _record(self, opcode: int, pos: int, body: bytes) -> None:
+    def _record(self, opcode: int, pos: int, body: bytes) -> bool:
+        """Read one record; False if it failed a check (its framing is then in doubt)."""
         out = self.out
-        if self.data_end >= 0:
-            return  # the summary section: read (CRC-checked) by summary.read_summary
+        if self._in_summary(opcode, pos):
+            return True
         if opcode != Opcode.MESSAGE_INDEX:
             self._settle_loss()
         if opcode == Opcode.CHUNK:
-            self._chunk(pos, body)
-        elif opcode == Opcode.MESSAGE_INDEX:
+            return self._chunk(pos, body)
+        if opcode == Opcode.ATTACHMENT:
+            return self._attachment(pos, body)
+        if opcode == Opcode.MESSAGE_INDEX:
             index = MessageIndex.read(_stream(body))
             if self.pending_loss:
                 out.messages_lost = (out.messages_lost or 0) + len(index.records)
@@ -218,14 +237,23 @@ class Walker:
             out.chunks.append(body)
         elif opcode == Opcode.METADATA:
             self._metadata(pos, body)
-        elif opcode == Opcode.ATTACHMENT:
-            self._attachment(pos, body)
         elif opcode == Opcode.HEADER:
             Header.read(_stream(body))
         elif opcode == Opcode.DATA_END:
             self._data_end(pos, body)
         elif opcode in _SUMMARY_ONLY and self.data_end < 0:
             self.problem(f"a summary record ({_name(opcode)}) in the data section at byte {pos}")
+        return True
+
+    def _in_summary(self, opcode: int, pos: int) -> bool:
+        """Whether a record belongs to the summary section (read, CRC-checked, by
+        :func:`read_summary`); a data record found there is read and reported."""
+        if self.data_end < 0:
+            return False
+        if opcode in _DATA_ONLY:
+            self.problem(f"a {_name(opcode)} record after the data end, at byte {pos}")
+            return False
+        return True
 
     def _metadata(self, pos: int, body: bytes) -> None:
         record = Metadata.read(_stream(body))
@@ -240,17 +268,20 @@ class Walker:
         self.pending_loss = False
         self.pending_lost_known = False
 
-    def _attachment(self, pos: int, body: bytes) -> None:
+    def _attachment(self, pos: int, body: bytes) -> bool:
         stream = _stream(body)
         record = Attachment.read(stream)
         stored = struct.unpack_from("<I", body, stream.count - 4)[0]
+        if stream.count != len(body):
+            raise LogFormatError(f"{len(body) - stream.count} bytes beyond its fields", "")
         if stored and zlib.crc32(body[: stream.count - 4]) != stored:
             self.problem(f"attachment {record.name!r} at byte {pos} fails its CRC")
             self.out.bad_attachments.append(record)
-        else:
-            if not stored:
-                self.out.notes.append(f"attachment {record.name!r} has no CRC (not checked)")
-            self.out.attachments.append(record)
+            return False
+        if not stored:
+            self.out.notes.append(f"attachment {record.name!r} has no CRC (not checked)")
+        self.out.attachments.append(record)
+        return True
 
     def _data_end(self, pos: int, body: bytes) -> None:
         record = DataEnd.read(_stream(body))
@@ -293,23 +324,28 @@ class Walker:
         self.out.complete = True
 
     # ------------------------------------------------------------------ chunks
-    def _chunk(self, pos: int, body: bytes, cut: bool = False) -> None:
+    def _chunk(self, pos: int, body: bytes, cut: bool = False) -> bool:
         out = self.out
         try:
-            chunk = Chunk.read(_stream(body))
+            stream = _stream(body)
+            chunk = Chunk.read(stream)
+            if not cut and stream.count != len(body):
+                raise LogFormatError(f"{len(body) - stream.count} bytes beyond its fields", "")
             data = decompress(chunk, self.budget, cut=cut)
         except _PARSE_ERRORS as err:
             if cut:
-                return
+                self.unknown_loss = True
+                return False
             out.bad_chunks.append((pos, str(err)))
             self.problem(f"damaged chunk at byte {pos} ({err})")
             self.pending_loss = True
-            return
+            return False
         k = len(out.chunks)
         out.chunks.append(data)
         complete = self._index(data, k, pos, cut)
         if cut and not (complete and len(data) == chunk.uncompressed_size):
             self.unknown_loss = True
+        return complete
 
     def _index(self, data: bytes, k: int, pos: int, cut: bool) -> bool:
         """Index the records of one chunk; False if it ends inside a record."""
