@@ -94,6 +94,8 @@ def _marks(s: Scan, channels: list[ChannelData]) -> tuple[list[str], list[str]]:
         unchecked.append(f"{listed}: the data-section CRC failed over other damage")
     elif s.data_crc == "missing" and names:
         unchecked.append(f"{listed}: the data-section CRC that covers them was not written")
+    if "schema" not in s.metadata:
+        failed.append("no 'schema' metadata record was readable (the log's version is unknown)")
     for a in s.bad_attachments:
         failed.append(f"attachment {a.name!r}: its CRC failed; stored without a CRC")
     for ch in channels:

@@ -201,7 +201,7 @@ class Log:
     def _check_version(self) -> None:
         meta = self.metadata.get("schema")
         if meta is None:
-            if self._scan.damage is None:
+            if self.damage is None:
                 raise LogFormatError(
                     f"{self.path} has no 'schema' metadata record",
                     "open logs written by asterisk record",
