@@ -210,6 +210,8 @@ class Log:
         version = meta.get("version", "")
         major = version.split(".")[0]
         ours = schema.SCHEMA_VERSION.split(".")[0]
+        if not major.isdigit() and self.damage is not None:
+            return  # a damaged record (named in the damage), not another version
         if major != ours:
             raise LogFormatError(
                 f"{self.path} uses log schema {version}; this asterisk-logs reads {ours}.x",

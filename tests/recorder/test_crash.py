@@ -20,6 +20,7 @@ from asterisk_logs.cli import main
 from asterisk_logs.log.load import LogDamageWarning, LogFormatError, open_log
 from asterisk_logs.log.scan import scan
 from recorder.record import RecordResult
+from recorder.writer import LogWriteError, check_flush_interval
 
 CHILD = Path(__file__).with_name("crash_child.py")
 ROOT = Path(__file__).resolve().parents[2]
@@ -146,8 +147,10 @@ def test_flush_interval_out_of_bounds_is_refused(
     out = tmp_path / "run.mcap"
     argv = ["record", "--scenario", "hold", "--duration", "0.1", "--out", str(out)]
     assert main([*argv, "--flush-interval", value]) == 2
-    assert "0.01..60 s" in capsys.readouterr().err
+    assert "flush" in capsys.readouterr().err.replace("-", " ")
     assert not out.exists()
+    with pytest.raises(LogWriteError, match=r"0\.01\.\.60 s"):
+        check_flush_interval(float(value))
 
 
 def _chunk_boundaries(path: Path) -> list[int]:
