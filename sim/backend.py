@@ -16,7 +16,7 @@ import numpy as np
 from asterisk_logs.backend import CONTROL_PERIOD_NS, Compliance, Reading
 from asterisk_logs.geometry import N_JOINTS, N_LEGS
 from asterisk_logs.kinematics import FloatArray, IntArray
-from sim.mjcf import Scene, to_mjcf
+from sim.mjcf import HOOK_PARTS, Scene, to_mjcf
 
 __all__ = ["SimBackend", "Truth"]
 
@@ -68,7 +68,7 @@ class SimBackend:
         self._hook_leg = np.full(m.ngeom, -1)
         self._rung_of = np.full(m.ngeom, -1)
         for i in range(N_LEGS):
-            for part in ("base", "near", "far", "near_tip", "far_tip"):
+            for part in HOOK_PARTS:
                 self._hook_leg[m.geom(f"leg{i}/hook_{part}").id] = i
         for k in range(scene.n_rungs):
             self._rung_of[m.geom(f"rung{k}").id] = k

@@ -5,9 +5,10 @@ at (0, 0, ``base_height``) with its frame aligned to the world. Leg i: body ``le
 turned by φ_i about -x so that its z axis is u(φ_i); hinges ``leg{i}/j1`` about -x, ``j2`` and
 ``j3`` about the leg's y axis; the hook centre is the site ``leg{i}/foot``, ``tibia`` beyond J3.
 
-The U-hook is five capsules parallel to the rungs around the hook centre: the base on the
+The U-hook is one solid piece around the hook centre, parallel to the rungs: the base on the
 hook's closed side (the supporting direction of paper IV-B) and two prongs along the tibia, each
-of a root beside the rung and a tip past it, so the rung can leave only through the open side.
+a plate from the base past the rung with rounded rods at its root and its tip, so the rung can
+leave only through the open side and cannot sink between the rods.
 Only hook-rung pairs collide (contype 1 on hooks, conaffinity 1 on rungs; everything else 0).
 Settings from FACTS.md (prototype): implicitfast, elliptic cones, condim 3, friction 0.5,
 solref 2 x timestep, armature and damping of the servo.
@@ -28,12 +29,26 @@ from asterisk_logs.kinematics import FloatArray, kinematics
 from sim.perturb import Perturbation
 from sim.servo import ServoModel
 
-__all__ = ["HookShape", "Scene", "hook_closed_sides", "scene_for", "to_mjcf"]
+__all__ = ["HOOK_PARTS", "HookShape", "Scene", "hook_closed_sides", "scene_for", "to_mjcf"]
+
+
+#: The geoms of one hook (``leg{i}/hook_{part}``): rods, then the plates between them.
+HOOK_PARTS = (
+    "base",
+    "near",
+    "far",
+    "near_tip",
+    "far_tip",
+    "base_plate",
+    "near_plate",
+    "far_plate",
+)
 
 
 @dataclass(frozen=True)
 class HookShape:
-    """The U-hook's capsules (estimates: the paper shows the hook only in photos).
+    """The U-hook: rounded rods joined by plates (estimates: the paper shows the hook only in
+    photos).
 
     ``rod_radius_m`` 3 mm; ``gap_m`` clearance between the rung and each capsule, 2.5 mm (the
     play a hook placed from proprioception needs: the climbing gait meets the rung to a few mm);
@@ -337,6 +352,21 @@ def _robot(scene: Scene, sides: FloatArray, reach: float) -> list[str]:
                 f'{pad}<geom name="leg{i}/hook_{part}" type="capsule" '
                 f'fromto="{_vec(x, -hw, z, x, hw, z)}" size="{_f(hook.rod_radius_m)}" '
                 'contype="1" rgba="0.9 0.5 0.1 1"/>'
+            )
+        # The U is one solid piece: plates join the rods (the base to the roots, each prong's
+        # root to its tip). Rods alone leave dips between them a rung sinks into (2 mm between
+        # a prong's root and tip): a hook pressed there took that for its seat, and the tip
+        # then caught the rung as the hook left.
+        rod = hook.rod_radius_m
+        plates = (
+            ("base_plate", (base_x, l3), (rod, hw, reach)),
+            ("near_plate", ((base_x + tip_x) / 2, l3 - reach), (abs(base_x - tip_x) / 2, hw, rod)),
+            ("far_plate", ((base_x + tip_x) / 2, l3 + reach), (abs(base_x - tip_x) / 2, hw, rod)),
+        )
+        for part, (x, z), size in plates:
+            out.append(
+                f'{pad}<geom name="leg{i}/hook_{part}" type="box" pos="{_vec(x, 0.0, z)}" '
+                f'size="{_vec(*size)}" contype="1" rgba="0.9 0.5 0.1 1"/>'
             )
         out.append(f'{pad}<site name="leg{i}/foot" pos="{_vec(0, 0, l3)}" size="0.004"/>')
         out += [f"{ind}    </body>", f"{ind}  </body>", f"{ind}</body>"]

@@ -9,7 +9,7 @@ import pytest
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import kinematics
-from sim.mjcf import Scene, hook_closed_sides, to_mjcf
+from sim.mjcf import HOOK_PARTS, Scene, hook_closed_sides, to_mjcf
 from sim.servo import ServoModel
 
 
@@ -67,7 +67,7 @@ def test_every_element_is_named_and_only_hooks_touch_rungs(model: RobotModel) ->
     for a, b in pairs:
         names = {a.split("/")[-1].split("_")[0], b.split("/")[-1].split("_")[0]}
         assert any(n.startswith("rung") for n in (a, b)) and "hook" in names, (a, b)
-    assert len({p for p in pairs}) == 6 * 5 * 5  # 6 hooks x 5 capsules x 5 rungs
+    assert len({p for p in pairs}) == 6 * len(HOOK_PARTS) * 5  # 6 hooks x 8 parts x 5 rungs
     assert len(sc.rung_heights_m()) == 5
 
 
@@ -97,3 +97,31 @@ def test_bad_scene_is_refused(model: RobotModel) -> None:
         Scene(model, ServoModel(model.stall_torque_nm), substeps=7)
     with pytest.raises(ParameterError, match="rung above"):
         Scene(model, ServoModel(model.stall_torque_nm), n_rungs=2, lower_rung=1)
+
+
+@pytest.mark.parametrize("prong", ["near", "far"])
+def test_a_rung_cannot_sink_between_a_prongs_root_and_tip(model: RobotModel, prong: str) -> None:
+    """The U is one piece: a rung resting on the outside of a prong, half-way between its
+    rounded root and tip, stands off it by the rod and the rung radius; rods alone let it sink
+    2 mm into the dip between them, where a hook mistook it for its seat."""
+    mj, sc = _compile(model)
+    data = mujoco.MjData(mj)
+    mujoco.mj_forward(mj, data)
+    root = data.geom(f"leg0/hook_{prong}").xpos.copy()
+    tip = data.geom(f"leg0/hook_{prong}_tip").xpos.copy()
+    centre = data.site("leg0/foot").xpos
+    mid = 0.5 * (root + tip)
+    out = mid - centre
+    out -= (out @ (tip - root)) / ((tip - root) @ (tip - root)) * (tip - root)
+    out /= np.linalg.norm(out)
+    rung = mj.geom("rung0").id
+    touching = sc.hook.rod_radius_m + 0.5 * model.ladder.rung_diameter_m
+    parts = [mj.geom(f"leg0/hook_{p}").id for p in HOOK_PARTS]
+
+    def clearance(sink_m: float) -> float:
+        mj.geom_pos[rung] = mid + (touching - sink_m) * out
+        mujoco.mj_forward(mj, data)
+        return min(mujoco.mj_geomDistance(mj, data, rung, g, 0.1, None) for g in parts)
+
+    assert clearance(0.0) == pytest.approx(0.0, abs=1e-6)
+    assert clearance(0.001) < -0.0009  # it would have to pass through the prong
