@@ -2,15 +2,59 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.scenarios import Scenario, climb
 from recorder.record import RecordResult, record_sim
-from replay.replay import ReplayError, ReplayInputs
+from replay.replay import DEFAULT_TOLERANCE, ReplayError, ReplayInputs, compare, sha256
 
-__all__ = ["resimulate"]
+__all__ = ["compare_resim", "resimulate"]
+
+
+def compare_resim(
+    original: ReplayInputs, new: ReplayInputs, tolerance: float = DEFAULT_TOLERANCE
+) -> dict[str, Any]:
+    """The report of a resimulated log against the original, over the ticks both have.
+
+    The same signals, first divergence and per-leg figures as free and forced replay; a run
+    that stopped at another tick is compared up to the shorter one (``ticks`` of each).
+    """
+    common, at_old, at_new = np.intersect1d(original.tick, new.tick, return_indices=True)
+
+    def take(inputs: ReplayInputs, at: np.ndarray) -> ReplayInputs:
+        req = inputs.q_requested
+        return dataclasses.replace(
+            inputs,
+            q=inputs.q[at],
+            values=inputs.values[at],
+            e_zsum=inputs.e_zsum[at],
+            z_ref=inputs.z_ref[at],
+            d_move=inputs.d_move[at],
+            tick=inputs.tick[at],
+            log_time_ns=inputs.log_time_ns[at],
+            q_requested=None if req is None else req[at],
+        )
+
+    old, cut = take(original, at_old), take(new, at_new)
+    report = compare(old, cut.values, cut.e_zsum, cut.z_ref, tolerance, commands=cut.q_requested)
+    report["identical"] = bool(
+        report["identical"] and len(common) == len(original.tick) == len(new.tick)
+    )
+    report |= {
+        "mode": "resim",
+        "source": str(original.log.path),
+        "source_sha256": sha256(original.log.path),
+        "resim": str(new.log.path),
+        "ticks_source": len(original.tick),
+        "ticks_resim": len(new.tick),
+    }
+    return report
 
 
 def resimulate(

@@ -109,10 +109,12 @@ class BusEmulator:
         model: Callable[[BusEmulator], None] | None = None,
         return_delay: int | None = None,
     ) -> None:
+        value = dt.baud_register(baud)
+        if return_delay is not None:
+            dt.check_return_delay(return_delay)
         self.servos = {i: _Servo(dt.defaults(i)) for i in ids}
-        value = round(2_000_000 / baud) - 1
         for s in self.servos.values():
-            dt.put(s.table, "baud_rate", max(0, min(254, value)))
+            dt.put(s.table, "baud_rate", value)
             if return_delay is not None:
                 dt.put(s.table, "return_delay_time", return_delay)
         self.faults = faults or Faults()

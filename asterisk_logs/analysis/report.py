@@ -17,7 +17,16 @@ from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.units import KGF_CM_TO_NM, MM_TO_M
 
-__all__ = ["PAPER_ALPHAS", "forces_report", "support_report", "torque_report"]
+__all__ = [
+    "BODY_DISTANCE_RANGE_MM",
+    "PAPER_ALPHAS",
+    "RUNG_SPACING_RANGE_MM",
+    "check_distance",
+    "check_spacing",
+    "forces_report",
+    "support_report",
+    "torque_report",
+]
 
 #: α from 0.9 to 0.1 (paper III-D.1, III-D.2).
 PAPER_ALPHAS = tuple(round(0.9 - 0.1 * i, 1) for i in range(9))
@@ -25,10 +34,28 @@ PAPER_ALPHAS = tuple(round(0.9 - 0.1 * i, 1) for i in range(9))
 PAPER_DX117_KGFCM = 37.0
 
 
-def _check_spacing(l_mm: float) -> None:
-    if not (np.isfinite(l_mm) and l_mm > 0):
+#: Rung spacings the analyses and the simulator take [mm]: the legs (span 880 mm) reach at
+#: most about 390 mm between rungs, and below 100 mm two rungs sit inside one hook's travel.
+RUNG_SPACING_RANGE_MM = (100.0, 600.0)
+#: Ladder-to-body distances the analyses take [mm] (paper: 100, near the workspace limit).
+BODY_DISTANCE_RANGE_MM = (10.0, 300.0)
+
+
+def check_spacing(l_mm: float) -> None:
+    """Refuse a rung spacing outside :data:`RUNG_SPACING_RANGE_MM`."""
+    lo, hi = RUNG_SPACING_RANGE_MM
+    if not (np.isfinite(l_mm) and lo <= l_mm <= hi):
         raise AsteriskError(
-            f"rung spacing --l {l_mm} mm", "give a positive spacing in mm, e.g. --l 300"
+            f"rung spacing --l {l_mm:g} mm", f"give {lo:g}..{hi:g} mm, e.g. --l 300 (the paper's)"
+        )
+
+
+def check_distance(d_mm: float) -> None:
+    """Refuse a body distance outside :data:`BODY_DISTANCE_RANGE_MM`."""
+    lo, hi = BODY_DISTANCE_RANGE_MM
+    if not (np.isfinite(d_mm) and lo <= d_mm <= hi):
+        raise AsteriskError(
+            f"body distance --d {d_mm:g} mm", f"give {lo:g}..{hi:g} mm, e.g. --d 100 (the paper's)"
         )
 
 
@@ -36,11 +63,8 @@ def forces_report(
     model: RobotModel, l_mm: float, d_mm: float, alphas: Sequence[float] = PAPER_ALPHAS
 ) -> dict[str, Any]:
     """Equations (1)–(4) for one rung spacing l and body distance d [mm] over α."""
-    _check_spacing(l_mm)
-    if not (np.isfinite(d_mm) and d_mm > 0):
-        raise AsteriskError(
-            f"body distance --d {d_mm} mm", "give a positive distance in mm, e.g. --d 100"
-        )
+    check_spacing(l_mm)
+    check_distance(d_mm)
     f = ladder_forces(model.weight_n, l_mm * MM_TO_M, d_mm * MM_TO_M, np.asarray(alphas))
     f1, f2 = f.f1_deg, f.f2_deg
     rows = [
@@ -78,7 +102,7 @@ def support_report(
     for key, both, paper in (("table_I", False, PAPER_TABLE_I), ("table_II", True, PAPER_TABLE_II)):
         rows = []
         for l_mm in spacings_mm:
-            _check_spacing(l_mm)
+            check_spacing(l_mm)
             ranges = support_ranges(model.with_ladder(rung_spacing_m=l_mm * MM_TO_M), both)
             ref = paper.get(int(l_mm)) if float(l_mm).is_integer() else None
             rows.append(

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from asterisk_logs.analysis.report import forces_report, support_report, torque_report
+from asterisk_logs.analysis.report import (
+    check_distance,
+    check_spacing,
+    forces_report,
+    support_report,
+    torque_report,
+)
 from asterisk_logs.cli.common import (
     add_geometry_option,
     model_from_args,
@@ -36,14 +42,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         nargs="+",
         metavar="MM",
         default=None,
-        help="rung spacing(s) l [mm] (forces: default 300; support: 250 300 340)",
+        help="rung spacing(s) l, 100..600 mm (forces, torque: default 300; support: 250 300 340)",
     )
     p.add_argument(
         "--d",
         type=float,
         metavar="MM",
         default=None,
-        help="body distance d [mm] (default: the geometry's, 100)",
+        help="body distance d, 10..300 mm (default: the geometry's, 100)",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     add_geometry_option(p)
@@ -100,7 +106,10 @@ def _print_support(rep: dict[str, Any]) -> None:
 
 
 def _print_torque(rep: dict[str, Any]) -> None:
-    print("Maximum torque during the lift [kgf*cm] (legs 1, 5 share F1; leg 3 carries F2)")
+    print(
+        f"Maximum torque during the lift [kgf*cm] at l = {rep['l_mm']:g} mm, d = "
+        f"{rep['d_mm']:g} mm (legs 1, 5 share F1; leg 3 carries F2)"
+    )
     names = list(rep["paper_kgfcm"])
     print(
         table(
@@ -136,7 +145,12 @@ def _print_torque(rep: dict[str, Any]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk analyze``."""
     model = model_from_args(args)
-    d_mm = args.d if args.d is not None else model.ladder.body_distance_m * 1e3
+    for l_mm in args.l or ():
+        check_spacing(l_mm)
+    if args.d is not None:
+        check_distance(args.d)
+        model = model.with_ladder(body_distance_m=args.d / 1e3)
+    d_mm = model.ladder.body_distance_m * 1e3
     out: dict[str, Any] = {}
     if args.what in ("forces", "all"):
         spacings = args.l or [300.0]
@@ -146,17 +160,18 @@ def run(args: argparse.Namespace) -> int:
             for rep in reps:
                 _print_forces(rep)
     if args.what in ("support", "all"):
-        if args.d is not None:
-            model = model.with_ladder(body_distance_m=d_mm / 1e3)
         out["support"] = support_report(model, args.l or (250.0, 300.0, 340.0))
         if not args.json:
             _print_support(out["support"])
     if args.what in ("torque", "all"):
-        if args.l:
-            model = model.with_ladder(rung_spacing_m=args.l[0] / 1e3)
-        out["torque"] = torque_report(model)
-        if not args.json:
-            _print_torque(out["torque"])
+        spacings = args.l or [model.ladder.rung_spacing_m * 1e3]
+        torques = []
+        for l_mm in spacings:
+            rep = torque_report(model.with_ladder(rung_spacing_m=l_mm / 1e3))
+            torques.append({"l_mm": l_mm, "d_mm": d_mm, **rep})
+            if not args.json:
+                _print_torque(torques[-1])
+        out["torque"] = torques[0] if len(torques) == 1 else {"by_l": torques}
     if args.json:
         print_json(out[args.what] if args.what != "all" else out)
     return 0

@@ -11,6 +11,7 @@ from pathlib import Path
 from asterisk_logs.analysis.calibration import FIT_FIELDS, calibrate, residuals
 from asterisk_logs.cli.common import (
     add_geometry_option,
+    check_output,
     model_from_args,
     print_json,
     table,
@@ -40,7 +41,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "asterisk calibrate --fit --write my-asterisk.toml",
     )
     p.add_argument("--fit", action="store_true", help="run the least-squares fit (about 30 s)")
-    p.add_argument("--write", metavar="FILE", help="with --fit: write the fitted geometry to FILE")
+    p.add_argument(
+        "--write",
+        metavar="FILE.toml",
+        help="with --fit: write the fitted geometry to FILE.toml (refuses an existing file)",
+    )
+    p.add_argument("--force", action="store_true", help="let --write overwrite an existing file")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_geometry_option(p)
     p.set_defaults(func=run)
@@ -76,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
     model = model_from_args(args)
     if args.write and not args.fit:
         raise GeometryError("--write needs --fit", "add --fit")
+    if args.write:
+        check_output(Path(args.write), args.force, "--write", ".toml")
     fitted = calibrate(model) if args.fit else model
     res = residuals(fitted)
     if args.json:

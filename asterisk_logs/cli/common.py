@@ -14,10 +14,12 @@ from asterisk_logs.geometry import RobotModel, default_model, load_model
 __all__ = [
     "add_geometry_option",
     "add_set_option",
+    "check_output",
     "model_from_args",
     "perturbation_from_args",
     "print_json",
     "refuse_overwrite",
+    "run_exit",
     "stop_note",
     "table",
     "verb_parser",
@@ -50,6 +52,28 @@ def refuse_overwrite(path: Path, force: bool, option: str = "--out") -> None:
         return
     what = "a directory that is not empty" if path.is_dir() else "exists"
     raise ParameterError(f"{path} {what}", f"choose another {option} or add --force")
+
+
+def check_output(
+    path: Path, force: bool, option: str, suffix: str | None = None, *, folder: bool = False
+) -> None:
+    """Refuse an output path before any work: a wrong suffix, a parent folder that does not
+    exist, an existing file (or non-empty folder, ``folder``) without ``force``."""
+    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
+
+    if suffix is not None and path.suffix != suffix:
+        raise ParameterError(f"{option} {path} is not a {suffix} file", f"give FILE{suffix}")
+    if not path.parent.is_dir():
+        raise ParameterError(
+            f"{option} {path}: the folder {path.parent} does not exist",
+            "create it, or write elsewhere",
+        )
+    if path.exists() and path.is_dir() != folder:
+        kind = "a folder" if path.is_dir() else "a file"
+        raise ParameterError(
+            f"{option} {path} is {kind}", f"give {'a folder' if folder else 'a file'} name"
+        )
+    refuse_overwrite(path, force, option)
 
 
 def add_geometry_option(parser: argparse.ArgumentParser) -> None:
@@ -114,7 +138,7 @@ def print_json(obj: Any) -> None:
 def add_experiment_options(parser: argparse.ArgumentParser) -> None:
     """``--rungs`` and ``--l``: the climb's length and the ladder's rung spacing."""
     parser.add_argument(
-        "--rungs", type=int, default=3, metavar="N", help="climb: rungs to climb (default 3)"
+        "--rungs", type=int, metavar="N", help="climb only: rungs to climb (default 3)"
     )
     parser.add_argument("--l", type=float, metavar="MM", help="rung spacing [mm] (default 300)")
     parser.add_argument(
@@ -155,6 +179,31 @@ def stop_note(summary: dict[str, Any]) -> str | None:
     return f"warning: the climb stopped after {climbed} rung(s): {why}"
 
 
+#: Exit code of a run that finished (log and summary complete) without doing what was asked:
+#: the robot fell, or the climb stopped before its last rung.
+EXIT_RUN_FAILED = 3
+
+
+def run_exit(summary: dict[str, Any], duration_s: float | None) -> tuple[str | None, int]:
+    """(line for stderr or None, exit code) of a finished sim or record run.
+
+    A climb cut by the user's ``--duration`` did what was asked (exit 0, a note); a climb that
+    stopped early on its own, or a robot that fell, exits :data:`EXIT_RUN_FAILED`.
+    """
+    fell = bool(summary.get("fell"))
+    note = stop_note(summary)
+    budget = not fell and summary.get("gait_stop") is None and not summary.get("stop_reason")
+    if note is not None and budget and duration_s is not None:
+        climbed = summary.get("rungs_climbed")
+        return f"note: --duration {duration_s:g} s ended the climb after {climbed} rung(s)", 0
+    if note is not None:
+        return f"{note} (exit {EXIT_RUN_FAILED})", EXIT_RUN_FAILED
+    if fell:
+        why = summary.get("stop_reason") or "fell"
+        return f"warning: the robot fell: {why} (exit {EXIT_RUN_FAILED})", EXIT_RUN_FAILED
+    return None, 0
+
+
 def experiment_from_args(
     args: argparse.Namespace, model: RobotModel
 ) -> tuple[RobotModel, Any, Any, str]:
@@ -173,6 +222,12 @@ def experiment_from_args(
         model = model.with_ladder(rung_spacing_m=args.l / 1000.0)
     if getattr(args, "duration", None) is not None and not args.duration > 0:
         raise ParameterError(f"--duration {args.duration}", "give a positive number of seconds")
+    rungs = getattr(args, "rungs", None)
+    if rungs is not None and args.scenario != "climb":
+        raise ParameterError(
+            f"--rungs {rungs} with --scenario {args.scenario}",
+            "--rungs is the length of a climb: add --scenario climb, or drop --rungs",
+        )
     overrides = parse_overrides(args.set)
     gait_names = {d["name"] for d in GaitParams().describe()}
     gait = {k: v for k, v in overrides.items() if k in gait_names and args.scenario == "climb"}
@@ -183,7 +238,7 @@ def experiment_from_args(
         controller,
         model.ladder.rung_spacing_m,
         duration_s=args.duration,
-        rungs=getattr(args, "rungs", 3),
+        rungs=3 if rungs is None else rungs,
         gait_overrides=gait,
     )
     return model, scenario, runner, args.controller

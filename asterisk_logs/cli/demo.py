@@ -22,16 +22,31 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "record the paper's lift, replay it with a changed gain, view both in Rerun",
         "asterisk demo --out asterisk-demo --set K1z=0.3",
     )
-    p.add_argument("--out", default="asterisk-demo", metavar="DIR", help="where to write")
+    p.add_argument(
+        "--out",
+        default="asterisk-demo",
+        metavar="DIR",
+        help="folder to write the two logs and demo.rrd to (created; files already there are "
+        "refused without --force)",
+    )
     p.add_argument(
         "--set", default="K1z=0.3", metavar="NAME=VALUE", help="the changed gain (default K1z=0.3)"
     )
+    p.add_argument("--force", action="store_true", help="overwrite the demo's files in --out")
     p.set_defaults(func=run)
+
+
+def _outputs(out: Path, overrides: dict[str, str]) -> tuple[Path, Path, Path]:
+    """The original log, the replayed log and the recording the demo writes in ``out``."""
+    changed = "_".join(f"{k}{v}" for k, v in overrides.items())
+    return out / "paper-lift.mcap", out / f"paper-lift-{changed}.mcap", out / "demo.rrd"
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk demo``."""
+    from asterisk_logs.cli.common import check_output  # noqa: PLC0415
     from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
+    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
     from asterisk_logs.geometry import default_model  # noqa: PLC0415
     from asterisk_logs.log.load import open_log  # noqa: PLC0415
     from asterisk_logs.scenarios import make_scenario  # noqa: PLC0415
@@ -41,18 +56,22 @@ def run(args: argparse.Namespace) -> int:
     from replay.views import build_recording  # noqa: PLC0415
 
     overrides = parse_overrides([args.set])
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     model = default_model()
+    make_controller("proposed", model, overrides)  # a bad --set fails before any work
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {out} is a file", "give a folder for the demo's files")
+    original, replayed, rrd = _outputs(out, overrides)
+    for path in (original, replayed, rrd):
+        if path.parent.is_dir():
+            check_output(path, args.force, "--out")
+    out.mkdir(parents=True, exist_ok=True)
     ctl = make_controller("proposed", model)
-    original = out / "paper-lift.mcap"
     rec = record_sim(model, ctl, "proposed", make_scenario("paper-lift", ctl, 0.3), original)
     print(
         f"1. recorded {original}: {rec.outcome.ticks} ticks, body rose "
         f"{(rec.summary['rise_m'] or 0) * 1e3:.1f} mm"
     )
-    changed = "_".join(f"{k}{v}" for k, v in overrides.items())
-    replayed = out / f"paper-lift-{changed}.mcap"
     result = replay(original, overrides=overrides)
     write_replay_log(load_inputs(original), result, replayed)
     sig = result.report["signals"]
@@ -62,11 +81,14 @@ def run(args: argparse.Namespace) -> int:
         f"from tick {sig['p_d']['first_divergence_tick']}, peak E "
         f"{result.values[:, 84:90].max() * 1e3:.1f} mm vs {rec_peak(original):.1f} mm logged"
     )
-    rrd = out / "demo.rrd"
     recording, bp = build_recording([original, replayed], [open_log(original), open_log(replayed)])
     recording.save(rrd, default_blueprint=bp)
     print(f"3. wrote {rrd} with both runs overlaid (Fig. 8-10, the robot in 3D)")
     print(f"   open it with: rerun {rrd}")
+    print(
+        f"   without a display (over SSH): asterisk view {original} {replayed} --web "
+        "(prints the address to open)"
+    )
     return 0
 
 

@@ -19,8 +19,15 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "emulate the robot's 18 DX-117 servos (Protocol 1.0) on a pseudo-terminal",
         "asterisk emulate --faults drop=0.01,corrupt=0.005,late=0.002",
     )
-    p.add_argument("--baud", type=int, default=1_000_000, help="the servos' baud rate")
-    p.add_argument("--return-delay", type=int, default=0, help="return delay time (x 2 µs)")
+    p.add_argument(
+        "--baud",
+        type=int,
+        default=1_000_000,
+        help="the servos' baud rate, 2000000 / (n + 1) for n = 0..254 (default 1000000)",
+    )
+    p.add_argument(
+        "--return-delay", type=int, default=0, help="return delay time, 0..254 (x 2 µs; default 0)"
+    )
     p.add_argument("--faults", default="", help="drop=P,corrupt=P,late=P,wrong_id=P,error=P")
     p.add_argument(
         "--sim",
@@ -34,8 +41,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk emulate``."""
+    from asterisk_logs.dynamixel.table import baud_register, check_return_delay  # noqa: PLC0415
+    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
     from sim.emulator import BusEmulator, parse_faults  # noqa: PLC0415
 
+    baud_register(args.baud)
+    check_return_delay(args.return_delay)
+    if args.realistic and not args.sim:
+        raise ParameterError(
+            "--realistic without --sim",
+            "add --sim hold|paper-lift (the ideal servos have no realistic model)",
+        )
     faults = parse_faults(args.faults)
     model = None
     if args.sim:

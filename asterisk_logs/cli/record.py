@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -11,11 +12,12 @@ from asterisk_logs.cli.common import (
     add_experiment_options,
     add_geometry_option,
     add_set_option,
+    check_output,
     experiment_from_args,
     model_from_args,
     perturbation_from_args,
     print_json,
-    stop_note,
+    run_exit,
     verb_parser,
 )
 from asterisk_logs.errors import ParameterError
@@ -51,7 +53,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--bus-config", metavar="FILE.toml", help="Dynamixel config: ids, signs, zeros, compliance"
     )
-    p.add_argument("--scenario", choices=SCENARIOS, default="paper-lift", help="what to do")
+    p.add_argument(
+        "--scenario",
+        choices=SCENARIOS,
+        help="what the robot does (default paper-lift, said on stderr: it moves the robot)",
+    )
     p.add_argument("--controller", default="proposed", help="proposed, previous or module:Class")
     add_set_option(p)
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
@@ -64,15 +70,24 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         metavar="S",
         help="longest time between flushes to disk: what a crash can lose at most (default 0.5 s)",
     )
-    p.add_argument("--out", required=True, metavar="FILE.mcap", help="log file to write")
-    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.mcap",
+        help="log file to write (refuses an existing file)",
+    )
+    p.add_argument("--force", action="store_true", help="let --out and --view-save overwrite")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--view",
         action="store_true",
         help="stream the views live to a Rerun viewer (spawned, serving on 127.0.0.1)",
     )
-    p.add_argument("--view-save", metavar="FILE.rrd", help="stream the live views to a file")
+    p.add_argument(
+        "--view-save",
+        metavar="FILE.rrd",
+        help="stream the live views to a file (refuses an existing file)",
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     add_geometry_option(p)
     p.set_defaults(func=run)
@@ -81,8 +96,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk record``."""
     out = Path(args.out)
-    if out.exists() and not args.force:
-        raise ParameterError(f"{out} exists", "choose another --out or add --force")
+    _check_args(args, out)
     model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
     world = perturbation_from_args(args, scenario.rungs)
     progress = None
@@ -130,10 +144,50 @@ def run(args: argparse.Namespace) -> int:
             f"wrote {result.path}: {result.outcome.ticks} ticks, {result.messages} messages "
             f"({reason}{rose})"
         )
-    note = stop_note(result.summary)
+    note, code = run_exit(result.summary, args.duration)
     if note is not None:
         print(note, file=sys.stderr)
-    return 0
+    return code
+
+
+#: Options that only one backend takes: option -> (attribute, backend).
+_BACKEND_ONLY = {
+    "--port": ("port", "dynamixel"),
+    "--baud": ("baud", "dynamixel"),
+    "--bus-config": ("bus_config", "dynamixel"),
+    "--realistic": ("realistic", "sim"),
+}
+
+
+def _check_args(args: argparse.Namespace, out: Path) -> None:
+    """Refuse every bad or ignored argument before any work."""
+    check_output(out, args.force, "--out")
+    if args.view_save:
+        if Path(args.view_save).resolve() == out.resolve():
+            raise ParameterError("--view-save is the --out log", "give another FILE.rrd")
+        check_output(Path(args.view_save), args.force, "--view-save", ".rrd")
+    if args.view and args.view_save:
+        raise ParameterError("--view and --view-save together", "give one of them")
+    for option, (attr, backend) in _BACKEND_ONLY.items():
+        if getattr(args, attr) not in (None, False) and args.backend != backend:
+            raise ParameterError(
+                f"{option} with --backend {args.backend}",
+                f"{option} is for --backend {backend}: drop it, or add --backend {backend}",
+            )
+    if args.baud is not None:
+        from asterisk_logs.dynamixel.table import baud_register  # noqa: PLC0415
+
+        baud_register(args.baud)
+    if not (math.isfinite(args.flush_interval) and args.flush_interval > 0):
+        raise ParameterError(
+            f"--flush-interval {args.flush_interval}", "give a positive number of seconds"
+        )
+    if args.scenario is None:
+        args.scenario = "paper-lift"
+        print(
+            "note: no --scenario given: recording paper-lift (the paper's lift, IV-D)",
+            file=sys.stderr,
+        )
 
 
 def _record(  # noqa: PLR0917 (internal)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 from asterisk_logs.cli.common import (
     add_set_option,
+    check_output,
     print_json,
-    refuse_overwrite,
     table,
     verb_parser,
 )
@@ -18,6 +19,21 @@ from asterisk_logs.controllers import parse_overrides
 from asterisk_logs.errors import ParameterError
 
 __all__ = ["register"]
+
+#: SI unit of each report signal (the controller state's fields, both in m or rad or 1).
+_SI_UNITS = {
+    "p": "m",
+    "p_d": "m",
+    "e": "m",
+    "E": "m",
+    "p_ave": "m",
+    "e_zsum": "m",
+    "z_ref": "m",
+    "q_cmd": "rad",
+    "q_cmd_returned": "rad",
+}
+#: SI unit -> (unit on screen, factor): lengths in mm and angles in deg, as the summaries.
+_SCREEN_UNITS = {"m": ("mm", 1e3), "rad": ("deg", 180.0 / math.pi), "1": ("1", 1.0)}
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -35,11 +51,28 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "built in: code a log names is never run)",
     )
     add_set_option(p)
-    p.add_argument("--mode", choices=("free", "forced", "resim"), default="free")
-    p.add_argument("--out", metavar="FILE.mcap", help="write the replay as a log")
-    p.add_argument("--report", metavar="FILE.json", help="write the comparison as JSON")
-    p.add_argument("--tolerance", type=float, default=1e-9, help="|Δ| counted as a divergence")
-    p.add_argument("--force", action="store_true", help="overwrite --out")
+    p.add_argument(
+        "--mode",
+        choices=("free", "forced", "resim"),
+        default="free",
+        help="free (default): the controller's own memory; forced: one step from each logged "
+        "state; resim: a new simulated experiment (needs --out), compared with the log",
+    )
+    p.add_argument(
+        "--out", metavar="FILE.mcap", help="write the replay as a log (refuses an existing file)"
+    )
+    p.add_argument(
+        "--report",
+        metavar="FILE.json",
+        help="write the comparison as JSON (refuses an existing file)",
+    )
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-9,
+        help="|Δ| counted as a divergence (m, rad or 1, as the signal; default 1e-9)",
+    )
+    p.add_argument("--force", action="store_true", help="let --out and --report overwrite")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(func=run)
 
@@ -49,29 +82,39 @@ def run(args: argparse.Namespace) -> int:
     from replay.replay import build_controller, check_tolerance, load_inputs, replay  # noqa: PLC0415
 
     check_tolerance(args.tolerance)
-    if args.out:
-        refuse_overwrite(Path(args.out), args.force)
-    if Path(args.out or "").resolve() == Path(args.log).resolve():
-        raise ParameterError("--out is the input log", "write the replay to another file")
+    if args.mode == "resim" and not args.out:
+        raise ParameterError("--mode resim writes a new experiment", "give --out FILE.mcap")
+    log = Path(args.log).resolve()
+    for option in ("out", "report"):
+        path = getattr(args, option)
+        if path is None:
+            continue
+        if Path(path).resolve() == log:
+            raise ParameterError(f"--{option} is the input log", "write to another file")
+        check_output(Path(path), args.force, f"--{option}")
+    if args.out and args.report and Path(args.out).resolve() == Path(args.report).resolve():
+        raise ParameterError("--out and --report are the same file", "give two files")
     overrides = parse_overrides(args.set)
     if args.mode == "resim":
-        if not args.out:
-            raise ParameterError("--mode resim writes a new experiment", "give --out FILE.mcap")
-        from replay.resim import resimulate  # noqa: PLC0415
+        from replay.resim import compare_resim, resimulate  # noqa: PLC0415
 
         inputs = load_inputs(args.log)
         ctl = build_controller(inputs, args.controller, overrides)
         rec = resimulate(inputs, ctl, args.controller or inputs.controller_ref, args.out)
-        reason = rec.outcome.stop_reason or "finished"
-        print(f"wrote {rec.path}: {rec.outcome.ticks} ticks ({reason})")
-        return 0
-    result = replay(args.log, args.controller, overrides, args.mode, args.tolerance)
-    report = result.report
-    if args.out:
-        from replay.output import write_replay_log  # noqa: PLC0415
-        from replay.replay import load_inputs as _inputs  # noqa: PLC0415
+        report = compare_resim(inputs, load_inputs(rec.path), args.tolerance)
+        report |= {
+            "controller": args.controller or inputs.controller_ref,
+            "params": {d["name"]: d["value"] for d in ctl.params.describe()},
+            "overrides": dict(overrides),
+            "stop_reason": rec.outcome.stop_reason or "finished",
+        }
+    else:
+        result = replay(args.log, args.controller, overrides, args.mode, args.tolerance)
+        report = result.report
+        if args.out:
+            from replay.output import write_replay_log  # noqa: PLC0415
 
-        write_replay_log(_inputs(args.log), result, args.out)
+            write_replay_log(result.inputs or load_inputs(args.log), result, args.out)
     if args.report:
         Path(args.report).write_text(json.dumps(report, indent=2) + "\n")
     if args.json:
@@ -82,16 +125,36 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _text(report: dict[str, Any], out: str | None) -> str:
+    ticks = f"{report['ticks']} ticks"
+    if "ticks_resim" in report:
+        ticks = (
+            f"{report['ticks']} ticks compared: the log has {report['ticks_source']}, "
+            f"the resimulation {report['ticks_resim']}, {report['stop_reason']}"
+        )
     head = (
-        f"{report['mode']} replay of {report['source']} ({report['ticks']} ticks) with "
+        f"{report['mode']} replay of {report['source']} ({ticks}) with "
         f"{report['controller']}: "
         + ("identical, bit for bit" if report["identical"] else "differs")
     )
-    rows = [
-        [name, f"{s['max_abs']:.3g}", f"{s['rms']:.3g}", s["first_divergence_tick"]]
-        for name, s in report["signals"].items()
+    rows = []
+    for name, s in report["signals"].items():
+        unit, scale = _SCREEN_UNITS[_SI_UNITS.get(name, "1")]
+        rows.append(
+            [
+                name,
+                unit,
+                f"{s['max_abs'] * scale:.3g}",
+                f"{s['rms'] * scale:.3g}",
+                s["first_divergence_tick"],
+            ]
+        )
+    headers = ["signal", "unit", "max |Δ|", "RMS Δ", "first tick |Δ| > tolerance"]
+    lines = [
+        head,
+        table(headers, rows),
+        f"tolerance {report['tolerance']:g} in SI (m, rad, 1); lengths shown in mm, angles in "
+        "deg; per leg: --json or --report",
     ]
-    lines = [head, table(["signal", "max |Δ|", "RMS Δ", "first tick |Δ| > tol"], rows)]
     if out:
         lines.append(f"wrote {out}")
     return "\n".join(lines)

@@ -15,7 +15,7 @@ from asterisk_logs.cli.common import (
     model_from_args,
     perturbation_from_args,
     print_json,
-    stop_note,
+    run_exit,
     table,
     verb_parser,
 )
@@ -69,10 +69,10 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         print(_text(summary))
-    note = stop_note(summary)
+    note, code = run_exit(summary, args.duration)
     if note is not None:
         print(note, file=sys.stderr)
-    return 0
+    return code
 
 
 def _text(s: dict[str, Any]) -> str:
@@ -83,9 +83,19 @@ def _text(s: dict[str, Any]) -> str:
         "commanded"
     )
     rows = [
-        [f"leg {i}", s["peak_E_mm"][i], s["peak_ez_mm"][i], s["hooks_end"][i]] for i in range(6)
+        [
+            f"leg {i}",
+            s["peak_E_mm"][i],
+            s["peak_ez_mm"][i],
+            None if s["hooks_end"][i] < 0 else s["hooks_end"][i],
+        ]
+        for i in range(6)
     ]
-    legs = table(["", "peak E [mm]", "peak |e_z| [mm]", "rung at end"], rows)
+    legs = table(["", "peak E [mm]", "peak |e_z| [mm]", "rung touched at end"], rows)
+    legs += (
+        "\n(rung touched at end: the rung each hook touches when the run ends, simulator "
+        "truth, counted from the ladder's bottom rung = 0; — = touching none)"
+    )
     tail = (
         f"s_z > 0 at the lift start: legs {s['sz_active_start']}; at its end: "
         f"legs {s['sz_active_end']}\n"
@@ -103,13 +113,13 @@ def _text(s: dict[str, Any]) -> str:
         )
     if "rungs_climbed" in s:
         right = {
-            True: "every hook seated on its rung",
-            False: "a hook off its rung or beside it",
-            None: "no",
+            True: "every hook seated on its rung at each lift's start after the legs moved",
+            False: "a hook off its rung or beside it at a lift's start after the legs moved",
+            None: "no lift started after the legs moved, so no hook check",
         }
         tail += (
             f"\nclimbed {s['rungs_climbed']} rung(s) (gait: {s['gait_stop'] or 'stopped'}); "
-            f"{right[s['hooks_seated_right']]} at each lift's start (simulator truth); "
+            f"{right[s['hooks_seated_right']]} (simulator truth); "
             f"most saturated servo {s['saturated_servo_max_fraction'] * 100:.1f} % of ticks"
         )
     return f"{head}\n{legs}\n{tail}"

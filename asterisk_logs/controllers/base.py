@@ -28,9 +28,19 @@ __all__ = [
 ]
 
 
-def param(default: float, unit: str, source: str) -> Any:
-    """A parameter field with its unit and source, for the frozen parameter dataclasses."""
-    return field(default=default, metadata={"unit": unit, "source": source})
+def param(default: float, unit: str, source: str, bounds: tuple[float, float] | None = None) -> Any:
+    """A parameter field with its unit and source, for the frozen parameter dataclasses.
+
+    ``bounds``: the documented range (inclusive, in ``unit``); a value outside it is refused.
+    """
+    metadata: dict[str, Any] = {"unit": unit, "source": source}
+    if bounds is not None:
+        metadata["range"] = (float(bounds[0]), float(bounds[1]))
+    return field(default=default, metadata=metadata)
+
+
+def _unit_text(unit: str) -> str:
+    return "" if unit in ("", "1") else f" {unit}"
 
 
 @dataclass(frozen=True)
@@ -52,6 +62,15 @@ class ControllerParams:
                 or not math.isfinite(value)
             ):
                 raise ParameterError(f"parameter {f.name} is {value!r}", "give a finite number")
+            bounds = f.metadata.get("range")
+            if bounds is not None and not bounds[0] <= value <= bounds[1]:
+                unit = _unit_text(f.metadata.get("unit", ""))
+                raise ParameterError(
+                    f"parameter {f.name} = {value:g}{unit} is outside its range "
+                    f"{bounds[0]:g}..{bounds[1]:g}{unit}",
+                    f"give {f.name} within {bounds[0]:g}..{bounds[1]:g}"
+                    f" (default {f.default:g}; asterisk controllers shows each range)",
+                )
 
     def with_overrides(self, overrides: Mapping[str, float | str]) -> Self:
         """Return a copy with parameters changed by name (``{"K1z": 0.2}``), validated."""
@@ -93,6 +112,7 @@ class ControllerParams:
                 "value": getattr(self, f.name),
                 "unit": f.metadata.get("unit", ""),
                 "source": f.metadata.get("source", ""),
+                "range": list(f.metadata["range"]) if "range" in f.metadata else None,
             }
             for f in fields(self)
         ]

@@ -31,6 +31,7 @@ from asterisk_logs.controllers.footspace import (
     force_margin_eq5,
     leg_sum,
 )
+from asterisk_logs.controllers.proposed_params import GAIN_RANGE, R_RANGE_M, SWITCH
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
@@ -41,25 +42,33 @@ _PAPER = "paper IV-E.2"
 #: Supporting legs of the previous method: upper left, mid lower, upper right.
 SUPPORT_LEGS = (1, 3, 5)
 REFERENCE_LEG = 3
+#: K3, the upper legs' load over the lower leg's: 0 (leg 3 alone) to 5 (paper: 1.2).
+LOAD_RATIO_RANGE = (0.0, 5.0)
 
 
 @dataclass(frozen=True)
 class PreviousParams(ControllerParams):
     """Parameters of the previous method (gains per sample, dimensionless)."""
 
-    K1: float = param(0.1, "1", _PAPER)
-    K2: float = param(0.1, "1", _PAPER)
-    K3: float = param(1.2, "1", _PAPER + " (ratio of upper-leg to lower-leg load)")
-    K1x: float = param(0.1, "1", "paper IV-E.1 (x by eq. (8)); value of IV-D")
-    K_free: float = param(
-        0.5, "1", "not in the paper: zero-error gain of the non-supporting legs, = K2x/K2z of IV-D"
+    K1: float = param(0.1, "1", _PAPER, GAIN_RANGE)
+    K2: float = param(0.1, "1", _PAPER, GAIN_RANGE)
+    K3: float = param(
+        1.2, "1", _PAPER + " (ratio of upper-leg to lower-leg load)", LOAD_RATIO_RANGE
     )
-    r: float = param(0.020, "m", "paper IV-D; only for the f_m record of eq. (5)")
+    K1x: float = param(0.1, "1", "paper IV-E.1 (x by eq. (8)); value of IV-D", GAIN_RANGE)
+    K_free: float = param(
+        0.5,
+        "1",
+        "not in the paper: zero-error gain of the non-supporting legs, = K2x/K2z of IV-D",
+        GAIN_RANGE,
+    )
+    r: float = param(0.020, "m", "paper IV-D; only for the f_m record of eq. (5)", R_RANGE_M)
     balance_load: float = param(
         1.0,
         "1",
         "our reading of IV-E.1 (module docstring): 1 = legs 1, 5 hold K3 x e_z3 (leg 3's load), "
         "0 = K3 x (p̂_dz3 - p_z3) as eq. (11) is printed",
+        SWITCH,
     )
 
     j1_hold: float = param(
@@ -70,6 +79,7 @@ class PreviousParams(ControllerParams):
         "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
         "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
         "rung passes that joint's height (docs/gait.md)",
+        SWITCH,
     )
 
     #: Logs recorded before ``balance_load`` and ``j1_hold`` existed ran the printed term and

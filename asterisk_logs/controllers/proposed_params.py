@@ -10,9 +10,17 @@ from typing import ClassVar
 from asterisk_logs.controllers.base import ControllerParams, param
 from asterisk_logs.errors import ParameterError
 
-__all__ = ["HORIZONTAL_U", "X_FALLBACK_TIE", "ProposedParams"]
+__all__ = ["GAIN_RANGE", "HORIZONTAL_U", "R_RANGE_M", "SWITCH", "X_FALLBACK_TIE", "ProposedParams"]
 
 _PAPER = "paper IV-D"
+#: A gain per sample corrects that fraction of an error each sample: above 1 it overshoots.
+GAIN_RANGE = (0.0, 1.0)
+#: r, the maximum permissible foot error: 1 mm (noise) to 100 mm (beyond a hook's U) [m].
+R_RANGE_M = (0.001, 0.100)
+#: An on/off parameter (1 on, 0 off).
+SWITCH = (0.0, 1.0)
+#: b1, b2 are thresholds on s_dz, the z part of a unit supporting direction.
+_DIRECTION = (-1.0, 1.0)
 #: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
 X_FALLBACK_TIE = 0.05
 #: x_follow: a U is horizontal (x along it) where |s_dx| is at least this (within 60 deg of
@@ -24,18 +32,19 @@ HORIZONTAL_U = 0.5
 class ProposedParams(ControllerParams):
     """Parameters of the proposed method (gains are per sample, dimensionless)."""
 
-    K1x: float = param(0.1, "1", _PAPER)
-    K1z: float = param(0.1, "1", _PAPER)
-    K2x: float = param(0.5, "1", _PAPER)
-    K2z: float = param(0.5, "1", _PAPER)
-    K3x: float = param(0.1, "1", _PAPER)
-    K3z: float = param(0.1, "1", _PAPER)
-    r: float = param(0.020, "m", _PAPER + " (r = 20 mm, maximum permissible foot error)")
+    K1x: float = param(0.1, "1", _PAPER, GAIN_RANGE)
+    K1z: float = param(0.1, "1", _PAPER, GAIN_RANGE)
+    K2x: float = param(0.5, "1", _PAPER, GAIN_RANGE)
+    K2z: float = param(0.5, "1", _PAPER, GAIN_RANGE)
+    K3x: float = param(0.1, "1", _PAPER, GAIN_RANGE)
+    K3z: float = param(0.1, "1", _PAPER, GAIN_RANGE)
+    r: float = param(0.020, "m", _PAPER + " (r = 20 mm, maximum permissible foot error)", R_RANGE_M)
     b1: float = param(
         0.5,
         "1",
         "chosen: s_z = 1 once the supporting direction is 30 deg or more above horizontal, so a "
         "vertical load keeps >= 30 deg from the edge of the 180 deg range (Fig. 5/6)",
+        _DIRECTION,
     )
     b2: float = param(
         -0.2,
@@ -46,6 +55,7 @@ class ProposedParams(ControllerParams):
         "1-5 support at the start, 2 and 4 drop out and 0 joins 42-47 % into the lift (paper: "
         "5-7 s), 1, 3, 5 support throughout. b2 = 0 drops 3 early and 1, 5 late "
         "(docs/simulation.md)",
+        _DIRECTION,
     )
     x_fallback: float = param(
         1.0,
@@ -54,6 +64,7 @@ class ProposedParams(ControllerParams):
         "s_x = 1 on its best-aligned leg(s) (s_dx within 0.05 of the best), so eq. (9) has a "
         "p_ave_x and the group an x anchor (III-D.2: the upper two legs carry F1); 0 = the rule "
         "as printed",
+        SWITCH,
     )
 
     x_limit: float = param(
@@ -63,6 +74,7 @@ class ProposedParams(ControllerParams):
         "(8) moves a command no farther than r from its foot (an error already beyond r does not "
         "grow); a foot the rung holds off d would otherwise wind its command up without bound "
         "(leg 3 at the end of a 340 mm lift: 100 mm, its servos at stall); 0 = eq. (8) as printed",
+        SWITCH,
     )
 
     d_ramp: float = param(
@@ -76,6 +88,7 @@ class ProposedParams(ControllerParams):
         "(leg 3), and d "
         "from the first sample lurched the body 26 mm towards the ladder, sliding legs 2 and 4 "
         "off the lower rung (docs/gait.md); 0 = d from the first sample, as printed",
+        (0.0, 10_000.0),
     )
     x_follow: float = param(
         1.0,
@@ -88,6 +101,7 @@ class ProposedParams(ControllerParams):
         "them by y tan(yaw)): 9 mm between legs 2 and 3 at 340 mm, which the printed average "
         "slides along leg 2's U towards its mouth. A vertical U (x across it) keeps the printed "
         "average: the displacement there pressed hooks onto a prong at 245-255 mm; 0 = as printed",
+        SWITCH,
     )
 
     j1_hold: float = param(
@@ -98,6 +112,7 @@ class ProposedParams(ControllerParams):
         "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
         "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
         "rung passes that joint's height (docs/gait.md)",
+        SWITCH,
     )
 
     #: Logs recorded before ``x_limit``, ``d_ramp``, ``x_follow`` and ``j1_hold`` existed ran

@@ -97,6 +97,10 @@ class DynamixelConfig:
     max_step_rad: float = 0.05  # largest goal change per cycle
     torque_off_on_close: bool = True
 
+    def __post_init__(self) -> None:
+        dt.baud_register(self.baud)
+        dt.check_return_delay(self.return_delay)
+
 
 #: Longest wait for reply bytes in one read of the port [s] (the SDK loops until its timeout).
 _WAIT_S = 0.0005

@@ -7,12 +7,17 @@ from __future__ import annotations
 
 import math
 
+from asterisk_logs.errors import ParameterError
+
 __all__ = [
+    "BAUD_TOLERANCE",
     "CENTRE",
     "COUNTS",
     "DX117_MODEL",
     "RAD_PER_COUNT",
     "REG",
+    "baud_register",
+    "check_return_delay",
     "defaults",
     "from_counts",
     "to_counts",
@@ -73,6 +78,39 @@ ERR_VOLTAGE, ERR_ANGLE, ERR_OVERHEAT, ERR_RANGE, ERR_CHECKSUM, ERR_OVERLOAD, ERR
     32,
     64,
 )
+
+
+#: Baud rate error a UART tolerates (ROBOTIS e-manual: up to 3 %).
+BAUD_TOLERANCE = 0.03
+#: Return Delay Time (register 5) is a byte of 2 µs counts; 255 is not a valid setting.
+RETURN_DELAY_MAX = 254
+
+
+def baud_register(baud: float) -> int:
+    """Register 4's value for ``baud`` bps (baud = 2,000,000 / (value + 1), value 0..254);
+    ParameterError if no value is within :data:`BAUD_TOLERANCE` of it."""
+    if not (isinstance(baud, int | float) and math.isfinite(baud) and baud > 0):
+        raise ParameterError(
+            f"baud rate {baud!r}", "give a DX-117 rate, e.g. 1000000 (default) or 57600 (factory)"
+        )
+    value = min(max(round(2_000_000 / baud) - 1, 0), 254)
+    actual = 2_000_000 / (value + 1)
+    if abs(actual - baud) > BAUD_TOLERANCE * baud:
+        raise ParameterError(
+            f"baud rate {baud:g} bps is not one a DX-117 can set (nearest {actual:.0f})",
+            "give 2000000 / (n + 1) for n = 0..254, e.g. 1000000 (default) or 57600 (factory)",
+        )
+    return value
+
+
+def check_return_delay(value: int) -> int:
+    """Return ``value`` if it is a valid Return Delay Time (0..254, x 2 µs), else raise."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= RETURN_DELAY_MAX:
+        raise ParameterError(
+            f"return delay {value!r}",
+            f"give 0..{RETURN_DELAY_MAX} (x 2 µs; 0 is fastest, factory 250 = 500 µs)",
+        )
+    return value
 
 
 def defaults(servo_id: int) -> bytearray:

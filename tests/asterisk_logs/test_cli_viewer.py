@@ -82,6 +82,7 @@ def test_view_spawn_starts_the_viewer_on_loopback(
         calls.append(cmd)
 
     monkeypatch.setattr(view_cli.subprocess, "Popen", fake_popen)
+    monkeypatch.setenv("DISPLAY", ":99")  # --spawn refuses to start without a display
     rrd = tmp_path / "v.rrd"
     assert main(["view", str(lift_log_small.path), "--spawn", "--save", str(rrd)]) == 0
     assert len(calls) == 1 and calls[0][-1] == str(rrd)

@@ -12,6 +12,7 @@ from asterisk_logs.analysis.lift import lift_postures
 from asterisk_logs.backend import Backend
 from asterisk_logs.dynamixel import table as dt
 from asterisk_logs.dynamixel.backend import BusError, DynamixelBackend, DynamixelConfig
+from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from sim.emulator import BusEmulator, Faults
 
@@ -169,3 +170,28 @@ def test_every_fault_kind_gives_stale_readings_never_wrong_ones(
         counted = b.timeouts.sum() + b.corrupt.sum()
         assert counted > 0
         b.close()
+
+
+@pytest.mark.parametrize("baud", [1_000_000, 57_600, 2_000_000, 9_600, 123_456])
+def test_baud_rates_a_dx117_can_set(baud: int) -> None:
+    value = dt.baud_register(baud)
+    assert abs(2_000_000 / (value + 1) - baud) <= dt.BAUD_TOLERANCE * baud
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"baud": -1}, "baud rate -1"),
+        ({"baud": 5}, "not one a DX-117 can set"),
+        ({"baud": 3_000_000}, "not one a DX-117 can set"),
+        ({"return_delay": -4}, "return delay -4"),
+        ({"return_delay": 255}, "return delay 255"),
+    ],
+)
+def test_config_and_emulator_refuse_bus_settings_a_dx117_lacks(
+    kwargs: dict[str, int], message: str
+) -> None:
+    with pytest.raises(ParameterError, match=message):
+        DynamixelConfig("/dev/null", **kwargs)
+    with pytest.raises(ParameterError, match=message):
+        BusEmulator(**kwargs)

@@ -67,7 +67,7 @@ def craft(
         (["--start", "100"], "has no controller state in --start 100 s (80 ticks"),
         (["--start", "0.5", "--end", "0.505"], "give a window inside 0-"),
         (["--save", "/nonexistent/v.rrd"], "the folder /nonexistent does not exist"),
-        (["--save", "v.txt"], "--save v.txt is not an .rrd file; give FILE.rrd"),
+        (["--save", "v.txt"], "--save v.txt is not a .rrd file; give FILE.rrd"),
     ],
 )
 def test_bad_view_arguments_exit_2_with_the_fix(
