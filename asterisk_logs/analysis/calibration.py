@@ -12,6 +12,7 @@ angles always satisfy and so constrains only reachability.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,8 +136,13 @@ def residuals_fitted(model: RobotModel, samples: int) -> list[Residual]:
     return residuals(model, samples, fitted_only=True)
 
 
-def calibrate(model: RobotModel, samples: int = _SAMPLES) -> RobotModel:
-    """Return ``model`` with FIT_FIELDS fitted by bounded least squares (scipy, TRF)."""
+def calibrate(
+    model: RobotModel, samples: int = _SAMPLES, progress: Callable[[], None] | None = None
+) -> RobotModel:
+    """Return ``model`` with FIT_FIELDS fitted by bounded least squares (scipy, TRF).
+
+    ``progress`` is called after each evaluation of the residuals (their number is not known
+    ahead: the fit stops when it converges)."""
     names = list(FIT_FIELDS)
     x0 = np.array([FIT_FIELDS[n][0] for n in names])
     lo = np.array([FIT_FIELDS[n][1] for n in names])
@@ -146,7 +152,10 @@ def calibrate(model: RobotModel, samples: int = _SAMPLES) -> RobotModel:
     )
 
     def fun(x: FloatArray) -> FloatArray:
-        return _vector(wide.replace(**dict(zip(names, map(float, x), strict=True))), samples)
+        out = _vector(wide.replace(**dict(zip(names, map(float, x), strict=True))), samples)
+        if progress is not None:
+            progress()
+        return out
 
     sol = least_squares(fun, x0, bounds=(lo, hi), x_scale=0.01, diff_step=1e-3)
     fitted = {n: round(float(v), 4) for n, v in zip(names, sol.x, strict=True)}

@@ -17,6 +17,7 @@ from asterisk_logs.cli.common import (
     table,
     verb_parser,
 )
+from asterisk_logs.cli.progress import counter, wanted
 from asterisk_logs.errors import GeometryError
 from asterisk_logs.geometry import RobotModel
 
@@ -40,7 +41,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "compare the geometry with every published number; --fit refits the link lengths",
         "asterisk calibrate --fit --write my-asterisk.toml",
     )
-    p.add_argument("--fit", action="store_true", help="run the least-squares fit (about 30 s)")
+    p.add_argument(
+        "--fit", action="store_true", help="run the least-squares fit (about 45 s, a bar on stderr)"
+    )
     p.add_argument(
         "--write",
         metavar="FILE.toml",
@@ -84,7 +87,16 @@ def run(args: argparse.Namespace) -> int:
         raise GeometryError("--write needs --fit", "add --fit")
     if args.write:
         check_output(Path(args.write), args.force, "--write", ".toml")
-    fitted = calibrate(model) if args.fit else model
+    fitted = model
+    if args.fit:
+        tick, close = (
+            counter("fitting (about 45 s)", "evaluations") if wanted(False) else (None, None)
+        )
+        try:
+            fitted = calibrate(model, progress=tick)
+        finally:
+            if close is not None:
+                close()
     res = residuals(fitted)
     if args.json:
         print_json(

@@ -20,6 +20,7 @@ from asterisk_logs.cli.common import (
     run_exit,
     verb_parser,
 )
+from asterisk_logs.cli.progress import Progress, wanted
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.loop import TickEvent
 from asterisk_logs.scenarios import SCENARIOS
@@ -100,13 +101,9 @@ def run(args: argparse.Namespace) -> int:
     model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
     world = perturbation_from_args(args, scenario.rungs)
     progress = None
-    if not args.no_progress and sys.stderr.isatty():
-        from tqdm import tqdm  # noqa: PLC0415
-
-        bar = tqdm(total=scenario.ticks, unit="tick", desc=f"recording {out.name}")
-
-        def progress(event: TickEvent) -> None:
-            bar.update(1)
+    if wanted(args.no_progress):
+        rungs = (args.rungs or 3) if args.scenario == "climb" else None
+        progress = Progress(f"recording {out.name}", scenario.ticks, controller, rungs)
 
     live = None
     if args.view or args.view_save:
@@ -132,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         live.flush()
         live.rec.flush()
     if progress is not None:
-        bar.close()
+        progress.close()
     summary = {"out": str(result.path), **result.summary}
     if args.json:
         print_json(summary)

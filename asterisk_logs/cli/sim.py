@@ -19,6 +19,7 @@ from asterisk_logs.cli.common import (
     table,
     verb_parser,
 )
+from asterisk_logs.cli.progress import Progress, wanted
 from asterisk_logs.scenarios import SCENARIOS
 
 __all__ = ["register"]
@@ -53,6 +54,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="servo dead band, 0.29 deg encoder counts and gear friction",
     )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (stderr)")
     add_geometry_option(p)
     p.set_defaults(func=run)
 
@@ -61,9 +63,24 @@ def run(args: argparse.Namespace) -> int:
     """Run ``asterisk sim``."""
     from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only for this verb)
 
-    model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
+    model, scenario, runner, _ = experiment_from_args(args, model_from_args(args))
     world = perturbation_from_args(args, scenario.rungs)
-    result = simulate(model, controller, scenario, realistic=args.realistic, perturbation=world)
+    progress = None
+    if wanted(args.no_progress):
+        rungs = (args.rungs or 3) if args.scenario == "climb" else None
+        progress = Progress(f"simulating {args.scenario}", scenario.ticks, runner, rungs)
+    try:
+        result = simulate(
+            model,
+            runner,
+            scenario,
+            realistic=args.realistic,
+            perturbation=world,
+            observers=() if progress is None else (progress,),
+        )
+    finally:
+        if progress is not None:
+            progress.close()
     summary = result.summary
     if args.json:
         print_json(summary)

@@ -130,3 +130,41 @@ def test_help_says_what_is_written_and_whether_it_overwrites(
         main([verb, "--help"])
     out = " ".join(capsys.readouterr().out.split())
     assert "refuse" in out and "--force" in out
+
+
+class _Gait:
+    rungs_climbed = 0
+
+
+def test_the_climb_bar_counts_ticks_and_rungs_not_the_tick_budget() -> None:
+    from asterisk_logs.cli.progress import Progress  # noqa: PLC0415
+
+    gait = _Gait()
+    bar = Progress("climb", 14_000, gait, rungs=3)
+    event: Any = None
+    bar(event)
+    gait.rungs_climbed = 1
+    bar(event)
+    assert bar.bar.total is None and bar.bar.n == 2
+    assert "1 of 3 rungs" in str(bar.bar)
+    bar.close()
+    fixed = Progress("lift", 600)
+    assert fixed.bar.total == 600
+    fixed.close()
+
+
+def test_the_fit_reports_each_evaluation(monkeypatch: pytest.MonkeyPatch) -> None:
+    import numpy as np  # noqa: PLC0415
+
+    from asterisk_logs.analysis import calibration  # noqa: PLC0415
+    from asterisk_logs.geometry import default_model  # noqa: PLC0415
+
+    def two_evaluations(fun: Any, x0: Any, **kwargs: Any) -> Any:
+        fun(x0)
+        fun(x0)
+        return argparse.Namespace(x=np.asarray(x0))
+
+    monkeypatch.setattr(calibration, "least_squares", two_evaluations)
+    calls: list[int] = []
+    calibration.calibrate(default_model(), samples=5, progress=lambda: calls.append(1))
+    assert len(calls) == 2
