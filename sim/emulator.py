@@ -22,7 +22,7 @@ import select
 import threading
 import time
 import tty
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from asterisk_logs.dynamixel import table as dt
@@ -84,6 +84,10 @@ class _Servo:
     registered: tuple[int, bytes] | None = None
     position: float = float(dt.CENTRE)  # continuous, counts
     last: float = field(default_factory=time.monotonic)
+    #: How the servo is mounted: its count at joint angle 0, and +1 if the count grows with
+    #: the angle (what ``asterisk bus calibrate`` has to find).
+    zero: int = dt.CENTRE
+    sign: int = 1
 
     def advance(self, now: float) -> None:
         """Ideal servo: move towards the goal at the no-load speed while torque is on."""
@@ -108,12 +112,24 @@ class BusEmulator:
         faults: Faults | None = None,
         model: Callable[[BusEmulator], None] | None = None,
         return_delay: int | None = None,
+        *,
+        zeros: Mapping[int, int] | None = None,
+        signs: Mapping[int, int] | None = None,
     ) -> None:
         value = dt.baud_register(baud)
         if return_delay is not None:
             dt.check_return_delay(return_delay)
-        self.servos = {i: _Servo(dt.defaults(i)) for i in ids}
+        zeros, signs = zeros or {}, signs or {}
+        if any(v not in (-1, 1) for v in signs.values()):
+            raise ParameterError(f"signs {dict(signs)}", "give +1 or -1 per servo id")
+        self.servos = {
+            i: _Servo(dt.defaults(i), zero=zeros.get(i, dt.CENTRE), sign=signs.get(i, 1))
+            for i in ids
+        }
         for s in self.servos.values():
+            s.position = float(s.zero)  # powered on with every joint at 0 rad
+            dt.put(s.table, "present_position", s.zero)
+            dt.put(s.table, "goal_position", s.zero)
             dt.put(s.table, "baud_rate", value)
             if return_delay is not None:
                 dt.put(s.table, "return_delay_time", return_delay)
@@ -127,6 +143,26 @@ class BusEmulator:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._lock = threading.Lock()
+
+    # ------------------------------------------------------------ the mounting
+    def to_counts(self, servo_id: int, angle_rad: float) -> int:
+        """The count servo ``servo_id`` reads at joint angle ``angle_rad`` (its zero and sign)."""
+        s = self.servos[servo_id]
+        return dt.to_counts(angle_rad, s.sign, s.zero)
+
+    def from_counts(self, servo_id: int, count: int) -> float:
+        """The joint angle [rad] of servo ``servo_id`` at ``count``."""
+        s = self.servos[servo_id]
+        return dt.from_counts(count, s.sign, s.zero)
+
+    def move_by_hand(self, servo_id: int, angle_rad: float) -> None:
+        """A person turns a limp joint to ``angle_rad`` (joint convention, kinematics.py)."""
+        s = self.servos[servo_id]
+        with self._lock:
+            s.position = float(self.to_counts(servo_id, angle_rad))
+            dt.put(s.table, "present_position", round(s.position))
+            if not dt.get(s.table, "torque_enable"):
+                dt.put(s.table, "goal_position", round(s.position))
 
     # ------------------------------------------------------------ life cycle
     def start(self) -> BusEmulator:

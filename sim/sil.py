@@ -49,7 +49,10 @@ class SilModel:
             if not self._seeded:
                 self._seed(bus)
             goals = np.array(
-                [dt.from_counts(dt.get(bus.servos[i].table, "goal_position")) for i in self._ids]
+                [
+                    bus.from_counts(i, dt.get(bus.servos[i].table, "goal_position"))
+                    for i in self._ids
+                ]
             )
             self.backend.write(goals.reshape(N_LEGS, N_JOINTS))
             dt_s = self.backend.scene.timestep_ns * 1e-9
@@ -68,7 +71,7 @@ class SilModel:
                 strict=True,
             ):
                 table = bus.servos[i].table
-                dt.put(table, "present_position", dt.to_counts(angle))
+                dt.put(table, "present_position", bus.to_counts(i, angle))
                 load = min(round(abs(torque) / stall * 1023), 1023) | (0x400 if torque < 0 else 0)
                 dt.put(table, "present_load", load)
 
@@ -84,7 +87,7 @@ class SilModel:
         """Start with the goals at the simulated posture (a powered-on robot holds where it is)."""
         q = self.backend.read().q.reshape(-1)
         for i, angle in zip(self._ids, q.tolist(), strict=True):
-            count = dt.to_counts(angle)
+            count = bus.to_counts(i, angle)
             for name in ("goal_position", "present_position"):
                 dt.put(bus.servos[i].table, name, count)
         self._seeded = True

@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from asterisk_logs import __version__
 from asterisk_logs.cli import (
     analyze,
+    bus,
     calibrate,
     controllers,
     demo,
@@ -36,6 +37,7 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "view": view.register,
     "demo": demo.register,
     "emulate": emulate.register,
+    "bus": bus.register,
 }
 
 

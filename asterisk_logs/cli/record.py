@@ -65,6 +65,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_experiment_options(p)
     p.add_argument("--realistic", action="store_true", help="realistic servo model (sim)")
     p.add_argument(
+        "--torque-off",
+        action="store_true",
+        help="dynamixel: limp, nothing sent; logs the joints while a person moves the legs",
+    )
+    p.add_argument(
         "--flush-interval",
         type=float,
         default=0.5,
@@ -153,6 +158,7 @@ _BACKEND_ONLY = {
     "--baud": ("baud", "dynamixel"),
     "--bus-config": ("bus_config", "dynamixel"),
     "--realistic": ("realistic", "sim"),
+    "--torque-off": ("torque_off", "dynamixel"),
 }
 
 
@@ -213,6 +219,8 @@ def _record(  # noqa: PLR0917 (internal)
             raise ParameterError("--backend dynamixel needs --port", "give the bus's serial port")
         if args.baud:
             config = dataclasses.replace(config, baud=args.baud)
+        if args.torque_off:
+            config = dataclasses.replace(config, torque_off=True)
         return record_dynamixel(
             model,
             controller,

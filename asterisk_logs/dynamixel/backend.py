@@ -96,6 +96,9 @@ class DynamixelConfig:
     return_delay: int = 0  # x 2 µs
     max_step_rad: float = 0.05  # largest goal change per cycle
     torque_off_on_close: bool = True
+    #: Limp: torque stays off and no goal is sent; the joints are read while a person moves
+    #: them (checking a calibration, logging by hand).
+    torque_off: bool = False
 
     def __post_init__(self) -> None:
         dt.baud_register(self.baud)
@@ -172,7 +175,7 @@ class DynamixelBackend:
         self.set_compliance(config.compliance)
         for sid in config.ids:
             self._write1(sid, "return_delay_time", config.return_delay)
-            self._write1(sid, "torque_enable", 1)
+            self._write1(sid, "torque_enable", 0 if config.torque_off else 1)
 
     # ------------------------------------------------------------ set-up
     def _check_servos(self) -> None:
@@ -272,12 +275,15 @@ class DynamixelBackend:
             self.temperature_c[k] = load[3]
 
     def write(self, q_cmd: FloatArray) -> None:
-        """SYNC_WRITE the goals, clamped to the joint limits and the maximum change per cycle."""
+        """SYNC_WRITE the goals, clamped to the joint limits and the maximum change per cycle
+        (none with ``torque_off``)."""
         c = self.config
         goal = np.clip(np.asarray(q_cmd, dtype=np.float64).reshape(-1), self._lo, self._hi)
         if self._goal is not None:
             goal = np.clip(goal, self._goal - c.max_step_rad, self._goal + c.max_step_rad)
         self._goal = goal
+        if c.torque_off:
+            return  # limp: nothing is sent
         sync = sdk.GroupSyncWrite(self.port, self.packet, dt.REG["goal_position"][0], 2)
         for k, sid in enumerate(c.ids):
             count = dt.to_counts(float(goal[k]), c.signs[k], c.zeros[k])

@@ -122,7 +122,7 @@ def test_record_without_a_scenario_says_so(
     assert "no --scenario given: recording paper-lift" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("verb", ["record", "replay", "view", "demo", "calibrate"])
+@pytest.mark.parametrize("verb", ["record", "replay", "view", "demo", "calibrate", "bus"])
 def test_help_says_what_is_written_and_whether_it_overwrites(
     verb: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
