@@ -15,7 +15,7 @@ import rerun as rr
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import kinematics
 from asterisk_logs.loop import TickEvent
-from replay.views import LEG_COLORS, blueprint
+from replay.views import LEG_COLORS, MM, blueprint
 
 __all__ = ["LiveView"]
 
@@ -64,6 +64,8 @@ class LiveView:
         idx = [rr.TimeColumn("time", duration=times), rr.TimeColumn("tick", sequence=ticks)]
         arrays = {name: np.array([getattr(s, name) for s in states]) for _, name in _FIGURES}
         arrays["e_z"] = np.array([s.e[:, 2] for s in states])
+        for name in ("f_m", "E", "e_z"):  # lengths on screen in mm, as the saved views
+            arrays[name] = arrays[name] * MM
         for fig, name in (*_FIGURES, ("fig10", "e_z")):
             for i in range(6):
                 rr.send_columns(

@@ -28,7 +28,7 @@ from asterisk_logs.log.model import recorded_model
 from asterisk_logs.log.scan import LogFormatError
 from replay.gait_views import send_gait
 
-__all__ = ["LEG_COLORS", "blueprint", "build_recording", "run_names"]
+__all__ = ["LEG_COLORS", "MM", "blueprint", "build_recording", "run_names"]
 
 #: One colour per leg, the same in every view (RGB).
 LEG_COLORS = (
@@ -39,6 +39,8 @@ LEG_COLORS = (
     (145, 30, 180),
     (70, 200, 200),
 )
+#: On screen lengths are in mm and angles in deg, as the CLI's summaries (the 3D view in m).
+MM = 1e3
 #: Length of 1 N of force in the 3D view [m].
 FORCE_SCALE = 0.004
 #: Length of a supporting-direction arrow [m].
@@ -196,9 +198,9 @@ def _send_run(
     for i in range(6):
         color, leg = LEG_COLORS[i], f"leg{i}"
         label = f"{run} leg {i}"
-        _series(rec, f"/fig8/{run}/{leg}", label, color, idx, state[f"f_m/{leg}"])
-        _series(rec, f"/fig9/{run}/{leg}", label, color, idx, state[f"e_norm/{leg}"])
-        _series(rec, f"/fig10/{run}/{leg}", label, color, idx, state[f"e_z/{leg}"])
+        _series(rec, f"/fig8/{run}/{leg}", label, color, idx, state[f"f_m/{leg}"] * MM)
+        _series(rec, f"/fig9/{run}/{leg}", label, color, idx, state[f"e_norm/{leg}"] * MM)
+        _series(rec, f"/fig10/{run}/{leg}", label, color, idx, state[f"e_z/{leg}"] * MM)
         _series(rec, f"/support/s_z/{run}/{leg}", label, color, idx, state[f"s_z/{leg}"])
         _series(rec, f"/support/s_x/{run}/{leg}", label, color, idx, state[f"s_x/{leg}"])
     joints = _frame(log, "/joint_states", start, end)
@@ -213,7 +215,7 @@ def _send_run(
                 f"{run} leg {i} J{k}",
                 LEG_COLORS[i],
                 jidx,
-                joints[f"position/{name}"],
+                np.degrees(joints[f"position/{name}"]),
             )
             if cmds is not None:
                 _series(
@@ -222,7 +224,7 @@ def _send_run(
                     f"{run} leg {i} J{k} commanded",
                     LEG_COLORS[i],
                     jidx,
-                    cmds[f"position/{name}"].reindex(joints.index),
+                    np.degrees(cmds[f"position/{name}"].reindex(joints.index)),
                 )
     model = _model(log)
     kin = kinematics(model)
@@ -377,17 +379,17 @@ def blueprint(runs: Sequence[str]) -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.TimeSeriesView(origin="/fig8", name="Fig. 8: force margin f_m [m]"),
-                rrb.TimeSeriesView(origin="/fig9", name="Fig. 9: position error E [m]"),
-                rrb.TimeSeriesView(origin="/fig10", name="Fig. 10: position error e_z [m]"),
+                rrb.TimeSeriesView(origin="/fig8", name="Fig. 8: force margin f_m [mm]"),
+                rrb.TimeSeriesView(origin="/fig9", name="Fig. 9: position error E [mm]"),
+                rrb.TimeSeriesView(origin="/fig10", name="Fig. 10: position error e_z [mm]"),
             ),
             rrb.Vertical(
-                rrb.Spatial3DView(origin="/world", name="ASTERISK on the ladder"),
+                rrb.Spatial3DView(origin="/world", name="ASTERISK on the ladder [m]"),
                 rrb.Tabs(
                     rrb.TimeSeriesView(origin="/support/s_z", name="s_z per leg"),
                     rrb.TimeSeriesView(origin="/support/s_x", name="s_x per leg"),
                     rrb.TimeSeriesView(
-                        origin="/joints", name="joints: measured vs commanded [rad]"
+                        origin="/joints", name="joints: measured vs commanded [deg]"
                     ),
                     rrb.TimeSeriesView(origin="/forces", name="hook force: true vs estimated [N]"),
                     rrb.TimeSeriesView(origin="/gait", name="climb: gait phase and leg roles"),

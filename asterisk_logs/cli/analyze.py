@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = verb_parser(
         sub,
         "analyze",
-        "the paper's analysis (III-D): force directions, supporting ranges, torques",
+        "the paper's analysis (III-D): force directions, support ranges, torques; writes nothing",
         "asterisk analyze forces --l 300 --d 100 --json",
     )
     p.add_argument(

@@ -16,7 +16,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = verb_parser(
         sub,
         "emulate",
-        "emulate the robot's 18 DX-117 servos (Protocol 1.0) on a pseudo-terminal",
+        "emulate the robot's 18 DX-117 servos (Protocol 1.0) on a pseudo-terminal until stopped; "
+        "writes nothing",
         "asterisk emulate --faults drop=0.01,corrupt=0.005,late=0.002",
     )
     p.add_argument(

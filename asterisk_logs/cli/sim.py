@@ -30,7 +30,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = verb_parser(
         sub,
         "sim",
-        "simulate a scenario (hold, paper-lift, climb) with a controller and summarise it",
+        "simulate a scenario (hold, paper-lift, climb) with a controller and summarise it; "
+        "writes nothing (asterisk record writes a log)",
         "asterisk sim paper-lift --controller proposed --set K1z=0.2 --json\n"
         "  asterisk sim climb --rungs 3 --controller previous --json",
     )

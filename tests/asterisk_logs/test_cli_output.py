@@ -168,3 +168,12 @@ def test_the_fit_reports_each_evaluation(monkeypatch: pytest.MonkeyPatch) -> Non
     calls: list[int] = []
     calibration.calibrate(default_model(), samples=5, progress=lambda: calls.append(1))
     assert len(calls) == 2
+
+
+@pytest.mark.parametrize("verb", ["sim", "analyze", "emulate", "controllers"])
+def test_help_of_a_verb_that_writes_nothing_says_so(
+    verb: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        main([verb, "--help"])
+    assert "writes nothing" in " ".join(capsys.readouterr().out.split())

@@ -43,7 +43,8 @@ def test_view_saves_the_paper_figures_for_every_run(
     for fig, column in (("fig8", "f_m"), ("fig9", "e_norm"), ("fig10", "e_z")):
         for leg in range(6):
             got = scalars[f"/{fig}/lift/leg{leg}"]
-            np.testing.assert_array_equal(got, state[f"{column}/leg{leg}"].to_numpy())
+            # lengths on screen in mm, as the CLI's summaries
+            np.testing.assert_array_equal(got, state[f"{column}/leg{leg}"].to_numpy() * 1e3)
             assert f"/{fig}/k1z/leg{leg}" in scalars  # the second run, overlaid
     entities = _entities(rrd)
     for path in (
@@ -99,7 +100,7 @@ def test_record_streams_the_live_views_in_batches(tmp_path: Path) -> None:
     assert main([*argv, "--view-save", str(rrd)]) == 0
     scalars = _scalars(rrd)
     state = open_log(out).frame("/controller/state")
-    np.testing.assert_array_equal(scalars["/fig9/run/leg3"], state["e_norm/leg3"].to_numpy())
+    np.testing.assert_array_equal(scalars["/fig9/run/leg3"], state["e_norm/leg3"].to_numpy() * 1e3)
     assert "/world/run/legs" in _entities(rrd)
 
 
