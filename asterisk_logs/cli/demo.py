@@ -45,6 +45,7 @@ def _outputs(out: Path, overrides: dict[str, str]) -> tuple[Path, Path, Path]:
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk demo``."""
     from asterisk_logs.cli.common import check_output  # noqa: PLC0415
+    from asterisk_logs.cli.progress import Progress, wanted  # noqa: PLC0415
     from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
     from asterisk_logs.errors import ParameterError  # noqa: PLC0415
     from asterisk_logs.geometry import default_model  # noqa: PLC0415
@@ -67,7 +68,13 @@ def run(args: argparse.Namespace) -> int:
             check_output(path, args.force, "--out")
     out.mkdir(parents=True, exist_ok=True)
     ctl = make_controller("proposed", model)
-    rec = record_sim(model, ctl, "proposed", make_scenario("paper-lift", ctl, 0.3), original)
+    scenario = make_scenario("paper-lift", ctl, 0.3)
+    bar = Progress(f"1. recording {original.name}", scenario.ticks) if wanted(False) else None
+    try:
+        rec = record_sim(model, ctl, "proposed", scenario, original, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
     print(
         f"1. recorded {original}: {rec.outcome.ticks} ticks, body rose "
         f"{(rec.summary['rise_m'] or 0) * 1e3:.1f} mm"
