@@ -15,7 +15,7 @@ of the perturbed climbs. Run it under two BLAS kernels to see that outcomes agre
 
     python benchmarks/robustness.py [--workers N] [--seeds 20] [--json]
     OPENBLAS_CORETYPE=Sandybridge python benchmarks/robustness.py --out sandy.json
-    python benchmarks/robustness.py --compare haswell.json sandy.json
+    python benchmarks/robustness.py --compare haswell.json sandy.json [--markdown]
 """
 
 from __future__ import annotations
@@ -147,6 +147,22 @@ def report(results: list[dict[str, Any]], wall_s: float) -> str:
     return "\n".join(lines)
 
 
+def markdown(runs: dict[str, list[dict[str, Any]]]) -> str:
+    """The pass-rate table of one or more runs (one column per BLAS kernel), for the docs."""
+    names = list(runs)
+    head = "| climbs | " + " | ".join(f"passed ({n})" for n in names) + " | target |"
+    lines = [head, "|---" * (len(names) + 2) + "|"]
+    per = {n: {r["row"]: r for r in rows(results)} for n, results in runs.items()}
+    for row in per[names[0]]:
+        cells = []
+        for n in names:
+            r = per[n].get(row)
+            cells.append(f"{r['passed']}/{r['runs']} ({r['rate'] * 100:.0f} %)" if r else "-")
+        target = per[names[0]][row]["target"] * 100
+        lines.append(f"| {row} | " + " | ".join(cells) + f" | {target:.0f} % |")
+    return "\n".join(lines)
+
+
 def compare(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> list[str]:
     """Climbs whose verdict differs between two runs of the benchmark."""
 
@@ -172,9 +188,18 @@ def main() -> int:
     p.add_argument("--out", type=Path, help="write every climb's result as JSON")
     p.add_argument("--compare", type=Path, nargs=2, metavar="JSON", help="compare two --out")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument(
+        "--markdown", action="store_true", help="with --compare: print the docs' table of both"
+    )
     args = p.parse_args()
     if args.compare:
-        a, b = (json.loads(f.read_text())["climbs"] for f in args.compare)
+        runs = [json.loads(f.read_text()) for f in args.compare]
+        if args.markdown:
+            kernels = [r["kernel"] for r in runs]
+            names = kernels if len(set(kernels)) == len(kernels) else [f.stem for f in args.compare]
+            print(markdown({n: r["climbs"] for n, r in zip(names, runs, strict=True)}))
+            return 0
+        a, b = (r["climbs"] for r in runs)
         diff = compare(a, b)
         print("\n".join(diff) if diff else f"the {len(a)} verdicts agree")
         return 1 if diff else 0
