@@ -32,10 +32,21 @@ __all__ = [
     "DEFAULT_FLUSH_INTERVAL_S",
     "MAX_FLUSH_INTERVAL_S",
     "MIN_FLUSH_INTERVAL_S",
+    "OFFERED_QOS",
     "LogWriteError",
     "LogWriter",
     "check_flush_interval",
 ]
+
+#: Channel metadata the ros2 MCAP profile requires (mcap docs/specification/profiles/ros2.md):
+#: the publisher's QoS as rosbag2 writes it. Ours: reliable, volatile, keep all; no deadline,
+#: lifespan or lease (the rmw "infinite" durations).
+_INFINITE = "\n    sec: 2147483647\n    nsec: 4294967295"
+OFFERED_QOS = (
+    "- history: 2\n  depth: 0\n  reliability: 1\n  durability: 2\n"
+    f"  deadline:{_INFINITE}\n  lifespan:{_INFINITE}\n  liveliness: 1\n"
+    f"  liveliness_lease_duration:{_INFINITE}\n  avoid_ros_namespace_conventions: false"
+)
 
 #: Default longest time between two chunk flushes [s].
 DEFAULT_FLUSH_INTERVAL_S = 0.5
@@ -127,8 +138,9 @@ class LogWriter:
                         name=name, encoding=schema_encoding, data=data
                     )
                 schema_id = self._schemas[key]
+            meta = {"offered_qos_profiles": OFFERED_QOS} if message_encoding == "cdr" else {}
             channel = self._mcap.register_channel(
-                topic=topic, message_encoding=message_encoding, schema_id=schema_id
+                topic=topic, message_encoding=message_encoding, schema_id=schema_id, metadata=meta
             )
         self.channels[topic] = channel
         return channel

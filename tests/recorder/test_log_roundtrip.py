@@ -226,3 +226,21 @@ def test_our_chunk_writer_matches_the_mcap_library_writer(tmp_path: Path) -> Non
             outputs.append((got, meta, att, summary.statistics.channel_message_counts))
     assert outputs[0] == outputs[1]
     assert len(outputs[1][0]) == 500
+
+
+def test_every_ros2_channel_offers_its_qos_profiles(tmp_path: Path) -> None:
+    """The ros2 MCAP profile requires the channel metadata offered_qos_profiles (a YAML list
+    of QoS profiles, as rosbag2 writes it)."""
+    from mcap.reader import make_reader  # noqa: PLC0415
+
+    from asterisk_logs.cli import main  # noqa: PLC0415
+
+    log = tmp_path / "qos.mcap"
+    args = ["record", "--scenario", "hold", "--duration", "0.2", "--out", str(log)]
+    assert main([*args, "--no-progress"]) == 0
+    with log.open("rb") as f:
+        channels = make_reader(f).get_summary().channels.values()  # type: ignore[union-attr]
+    assert channels
+    for ch in channels:
+        qos = ch.metadata["offered_qos_profiles"].splitlines()
+        assert qos[0].startswith("- history: ") and "  reliability: 1" in qos
