@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = verb_parser(
         sub,
         "info",
-        "channels, duration, metadata and checks of a log; exit 3 if it is damaged",
+        "channels, duration, metadata and checks of a log; exit 3 if damaged (writes nothing)",
         "asterisk info run.mcap",
     )
     p.add_argument("log", help="MCAP log")
@@ -41,7 +41,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = verb_parser(
         sub,
         "export",
-        "write every channel of a log as a table (one file per channel, index.json)",
+        "write every channel of a log as a table into --out (one file per channel, index.json); "
+        "refuses a folder that is not empty unless --force",
         "asterisk export run.mcap --format parquet --out run_tables",
     )
     p.add_argument("log", help="MCAP log")
@@ -54,7 +55,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = verb_parser(
         sub,
         "recover",
-        "rewrite a damaged or truncated log with everything readable; exit 3 if messages were lost",
+        "rewrite a damaged or truncated log with everything readable into --out (refuses an "
+        "existing file unless --force); exit 3 if messages were lost",
         "asterisk recover broken.mcap --out fixed.mcap",
     )
     p.add_argument("log", help="damaged MCAP log")

@@ -122,7 +122,9 @@ def test_record_without_a_scenario_says_so(
     assert "no --scenario given: recording paper-lift" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("verb", ["record", "replay", "view", "demo", "calibrate", "bus"])
+@pytest.mark.parametrize(
+    "verb", ["record", "replay", "view", "demo", "calibrate", "bus", "export", "recover"]
+)
 def test_help_says_what_is_written_and_whether_it_overwrites(
     verb: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -170,7 +172,7 @@ def test_the_fit_reports_each_evaluation(monkeypatch: pytest.MonkeyPatch) -> Non
     assert len(calls) == 2
 
 
-@pytest.mark.parametrize("verb", ["sim", "analyze", "emulate", "controllers"])
+@pytest.mark.parametrize("verb", ["sim", "analyze", "emulate", "controllers", "info"])
 def test_help_of_a_verb_that_writes_nothing_says_so(
     verb: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
