@@ -25,8 +25,10 @@ from recorder.encode import stamp
 from recorder.record import (
     ERROR,
     INFO,
+    STALL_S,
     LogObserver,
     RecordResult,
+    event_payload,
     geometry_file_bytes,
     geometry_metadata,
     run_metadata,
@@ -122,7 +124,14 @@ def record_dynamixel(  # noqa: PLR0917 (the recording's settings)
                 return safety(event)
 
             observers: list[Observer] = [watch, *([progress] if progress else [])]
-            with stop_on_signals() as stop:
+
+            def finish_stalled(reason: str) -> None:
+                # The servos keep their last goals (torque on): the robot holds where it is.
+                t = log.last_t_ns
+                w.write_last("/events", t, event_payload(t, ERROR, f"end: {reason}"), STALL_S)
+                w.close(timeout_s=STALL_S)
+
+            with stop_on_signals(finish_stalled) as stop:
                 outcome = run(backend, controller, scenario, [*observers, stop])
             reason = outcome.stop_reason or "finished"
             t_end = time.monotonic_ns() - backend._t0

@@ -1,10 +1,11 @@
 """Child process of the crash tests: record a long hold and report every tick on stdout.
 
-    python crash_child.py OUT.mcap FLUSH_INTERVAL_S [STALL_AT_TICK]
+    python crash_child.py OUT.mcap FLUSH_INTERVAL_S [STALL_AT_TICK [sim|dynamixel]]
 
 Prints ``tick <n> <time.monotonic()>`` after the tick's messages were handed to the writer.
 With STALL_AT_TICK, the run stalls forever in that tick (as a controller stuck in its step:
-the main thread never reaches the next tick).
+the main thread never reaches the next tick). ``dynamixel``: on the Dynamixel backend, over
+the bus emulator (run in this process).
 """
 
 from __future__ import annotations
@@ -31,15 +32,28 @@ def main() -> None:
             time.sleep(1.0)
 
     print("start", flush=True)
-    record_sim(
-        model,
-        make_controller("proposed", model),
-        "proposed",
-        hold(60.0),
-        out,
-        flush_interval_s=interval,
-        progress=report,
-    )
+    ctl = make_controller("proposed", model)
+    if len(sys.argv) > 4 and sys.argv[4] == "dynamixel":
+        from asterisk_logs.dynamixel.backend import DynamixelConfig  # noqa: PLC0415
+        from recorder.hardware import record_dynamixel  # noqa: PLC0415
+        from sim.emulator import BusEmulator  # noqa: PLC0415
+
+        with BusEmulator() as bus:
+            config = DynamixelConfig(bus.path)
+            record_dynamixel(
+                model,
+                ctl,
+                "proposed",
+                hold(60.0),
+                config,
+                out,
+                flush_interval_s=interval,
+                progress=report,
+            )
+    else:
+        record_sim(
+            model, ctl, "proposed", hold(60.0), out, flush_interval_s=interval, progress=report
+        )
     print("done", flush=True)
 
 

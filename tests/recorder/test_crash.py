@@ -30,10 +30,10 @@ SLACK_S = 0.15
 
 
 def _start(
-    out: Path, stall_at: int | None = None
+    out: Path, stall_at: int | None = None, backend: str = "sim"
 ) -> tuple[subprocess.Popen[str], list[tuple[int, float]]]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    stall = [] if stall_at is None else [str(stall_at)]
+    stall = [] if stall_at is None else [str(stall_at), backend]
     proc = subprocess.Popen(
         [sys.executable, str(CHILD), str(out), str(FLUSH_S), *stall],
         stdout=subprocess.PIPE,
@@ -126,10 +126,15 @@ def test_a_stalled_run_is_flushed_on_time_before_a_sigkill(tmp_path: Path) -> No
     assert list(state["tick"]) == list(range(STALL_AT + 1))
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_a_signal_finishes_the_log_of_a_stalled_run(tmp_path: Path, sig: signal.Signals) -> None:
+@pytest.mark.parametrize(
+    ("sig", "backend"),
+    [(signal.SIGTERM, "sim"), (signal.SIGINT, "sim"), (signal.SIGTERM, "dynamixel")],
+)
+def test_a_signal_finishes_the_log_of_a_stalled_run(
+    tmp_path: Path, sig: signal.Signals, backend: str
+) -> None:
     out = tmp_path / "stalled.mcap"
-    proc, ticks = _start(out, stall_at=STALL_AT)
+    proc, ticks = _start(out, stall_at=STALL_AT, backend=backend)
     _wait_for_ticks(ticks, STALL_AT + 1)
     proc.send_signal(sig)
     assert proc.wait(timeout=30) == 128 + sig.value
