@@ -1,4 +1,4 @@
-"""Recorder: drives a backend with a controller and writes MCAP logs (issue 4; thin until then)."""
+"""Recorder: drives a backend with a controller and writes MCAP logs."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Replay: re-runs logged experiments through (modified) controllers, and views (issue 5)."""
+"""Replay: re-runs logged experiments through (modified) controllers, and views."""
 
 from __future__ import annotations
 

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.loop import Observer
 from asterisk_logs.scenarios import Scenario, climb
 from recorder.record import RecordResult, record_sim
 from replay.replay import DEFAULT_TOLERANCE, ReplayError, ReplayInputs, compare, sha256
@@ -58,10 +60,27 @@ def compare_resim(
 
 
 def resimulate(
-    inputs: ReplayInputs, controller: Controller, reference: str, out: str | Path
+    inputs: ReplayInputs,
+    controller: Controller,
+    reference: str,
+    out: str | Path,
+    progress: Callable[[Scenario], Observer | None] | None = None,
 ) -> RecordResult:
-    """Re-run the log's scenario (its d_move schedule, geometry, servo mode) closed loop."""
+    """Re-run the log's scenario (its d_move schedule, geometry, servo mode and, for a seeded
+    run, its drawn world) closed loop; ``progress(scenario)`` may give a tick observer."""
     run = inputs.log.metadata.get("run", {})
+    sim = inputs.log.metadata.get("sim", {})
+    world = None
+    if "perturbation" in sim:  # the drawn values, not the seed (sim.perturb)
+        from sim.perturb import Perturbation  # noqa: PLC0415
+
+        try:
+            world = Perturbation.from_dict(json.loads(sim["perturbation"]))
+        except ValueError as err:
+            raise ReplayError(
+                f"{inputs.log.path}: its sim.perturbation record is not JSON ({err})",
+                "resimulate a log whose metadata is intact (asterisk info checks it)",
+            ) from err
     if run.get("backend") != "sim" or "d_move_m" not in run:
         raise ReplayError(
             f"{inputs.log.path} was not recorded in simulation (backend {run.get('backend')!r})",
@@ -70,16 +89,23 @@ def resimulate(
     if run.get("scenario") == "climb":  # the gait around the new controller, climbing again
         gait = getattr(controller, "gait", None)
         rungs = int(gait.rungs) if gait is not None else int(run.get("rungs", "3"))
-        realistic = inputs.log.metadata.get("sim", {}).get("servo") == "realistic"
-        return record_sim(
-            inputs.model, controller, reference, climb(rungs), out, realistic=realistic
+        scenario = climb(rungs)
+    else:
+        schedule = tuple(float(v) for v in json.loads(run["d_move_m"]))
+        scenario = Scenario(
+            run.get("scenario", "resim"),
+            schedule,
+            lift_start=int(run.get("lift_start", len(schedule))),
+            lift_end=int(run.get("lift_end", len(schedule))),
         )
-    schedule = tuple(float(v) for v in json.loads(run["d_move_m"]))
-    scenario = Scenario(
-        run.get("scenario", "resim"),
-        schedule,
-        lift_start=int(run.get("lift_start", len(schedule))),
-        lift_end=int(run.get("lift_end", len(schedule))),
+    realistic = sim.get("servo") == "realistic"
+    return record_sim(
+        inputs.model,
+        controller,
+        reference,
+        scenario,
+        out,
+        realistic=realistic,
+        perturbation=world,
+        progress=None if progress is None else progress(scenario),
     )
-    realistic = inputs.log.metadata.get("sim", {}).get("servo") == "realistic"
-    return record_sim(inputs.model, controller, reference, scenario, out, realistic=realistic)

@@ -1,4 +1,4 @@
-"""Simulation backends: MuJoCo model of ASTERISK on the ladder (issue 3) and the bus emulator."""
+"""Simulation backends: MuJoCo model of ASTERISK on the ladder, and the bus emulator."""
 
 from __future__ import annotations
 

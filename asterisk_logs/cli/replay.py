@@ -15,6 +15,7 @@ from asterisk_logs.cli.common import (
     table,
     verb_parser,
 )
+from asterisk_logs.cli.progress import wanted
 from asterisk_logs.controllers import parse_overrides
 from asterisk_logs.errors import ParameterError
 
@@ -74,12 +75,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--force", action="store_true", help="let --out and --report overwrite")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (resim; stderr)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk replay``."""
-    from replay.replay import build_controller, check_tolerance, load_inputs, replay  # noqa: PLC0415
+    from replay.replay import check_tolerance, load_inputs, replay  # noqa: PLC0415
 
     check_tolerance(args.tolerance)
     if args.mode == "resim" and not args.out:
@@ -96,18 +98,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("--out and --report are the same file", "give two files")
     overrides = parse_overrides(args.set)
     if args.mode == "resim":
-        from replay.resim import compare_resim, resimulate  # noqa: PLC0415
-
-        inputs = load_inputs(args.log)
-        ctl = build_controller(inputs, args.controller, overrides)
-        rec = resimulate(inputs, ctl, args.controller or inputs.controller_ref, args.out)
-        report = compare_resim(inputs, load_inputs(rec.path), args.tolerance)
-        report |= {
-            "controller": args.controller or inputs.controller_ref,
-            "params": {d["name"]: d["value"] for d in ctl.params.describe()},
-            "overrides": dict(overrides),
-            "stop_reason": rec.outcome.stop_reason or "finished",
-        }
+        report = _resim(args, overrides)
     else:
         result = replay(args.log, args.controller, overrides, args.mode, args.tolerance)
         report = result.report
@@ -122,6 +113,39 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(_text(report, args.out))
     return 0
+
+
+def _resim(args: argparse.Namespace, overrides: dict[str, str]) -> dict[str, Any]:
+    """``--mode resim``: a new simulated experiment, with a progress bar, and its report."""
+    from replay.replay import build_controller, load_inputs  # noqa: PLC0415
+    from replay.resim import compare_resim, resimulate  # noqa: PLC0415
+
+    inputs = load_inputs(args.log)
+    ctl = build_controller(inputs, args.controller, overrides)
+    bars: list[Any] = []
+
+    def bar(scenario: Any) -> Any:
+        if not wanted(args.no_progress):
+            return None
+        from asterisk_logs.cli.progress import Progress  # noqa: PLC0415
+
+        rungs = scenario.rungs if scenario.name == "climb" else None
+        bars.append(Progress("resimulating", scenario.ticks, ctl, rungs))
+        return bars[-1]
+
+    try:
+        rec = resimulate(inputs, ctl, args.controller or inputs.controller_ref, args.out, bar)
+    finally:
+        for b in bars:
+            b.close()
+    report: dict[str, Any] = compare_resim(inputs, load_inputs(rec.path), args.tolerance)
+    report |= {
+        "controller": args.controller or inputs.controller_ref,
+        "params": {d["name"]: d["value"] for d in ctl.params.describe()},
+        "overrides": dict(overrides),
+        "stop_reason": rec.outcome.stop_reason or "finished",
+    }
+    return report
 
 
 def _text(report: dict[str, Any], out: str | None) -> str:

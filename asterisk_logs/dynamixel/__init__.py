@@ -1,3 +1,3 @@
-"""The Dynamixel DX-117 side: control table and conversions; the backend (issue 6)."""
+"""The Dynamixel DX-117 side: control table and conversions; the backend."""
 
 from __future__ import annotations

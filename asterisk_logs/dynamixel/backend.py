@@ -85,7 +85,7 @@ def load_config(path: str | Path, port: str | None = None) -> DynamixelConfig:
 
 @dataclass(frozen=True)
 class DynamixelConfig:
-    """Port and servo settings (defaults: issue 6 and the DX-117 manual)."""
+    """Port and servo settings (defaults: the DX-117 manual, docs/dynamixel.md)."""
 
     port: str
     baud: int = 1_000_000

@@ -51,3 +51,25 @@ def test_resim_with_a_changed_gain_reports_where_it_differs(
     assert p_d["max_abs"] > 0 and p_d["first_divergence_tick"] is not None
     assert set(p_d["per_leg"]) == {f"leg {i}" for i in range(6)}
     assert rep["signals"]["p"]["max_abs"] > 0  # a new experiment: the measurements differ too
+
+
+def test_resim_of_a_seeded_log_runs_in_its_drawn_world(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A perturbed run resimulated through the same controller is the same run: the log's
+    drawn values rebuild its world (the nominal world would differ from the first tick)."""
+    from asterisk_logs.log.load import open_log  # noqa: PLC0415
+
+    log = tmp_path / "seeded.mcap"
+    argv = ["record", "--scenario", "hold", "--duration", "0.3", "--seed", "11"]
+    assert main([*argv, "--out", str(log), "--no-progress"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "again.mcap"
+    args = ["replay", str(log), "--mode", "resim", "--out", str(out), "--json", "--no-progress"]
+    assert main(args) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["identical"] is True
+    assert (
+        open_log(out).metadata["sim"]["perturbation"]
+        == open_log(log).metadata["sim"]["perturbation"]
+    )
