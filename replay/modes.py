@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import array
 import gc
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,6 +40,8 @@ Q_CMD = slice(54, 72)
 Replayed = tuple[
     FloatArray, FloatArray, FloatArray, np.ndarray | None, np.ndarray | None, FloatArray
 ]
+#: A progress report: called with the ticks replayed so far.
+Progress = Callable[[int], None]
 
 
 def own_step(ctl: Controller) -> bool:
@@ -74,7 +77,15 @@ def _raised(ctl: Controller, err: Exception, where: str) -> ControllerError:
     )
 
 
-def _stepped(inputs: ReplayInputs, ctl: Controller) -> Replayed:
+def _done(ticks: int) -> None:
+    """The default progress report: none."""
+
+
+#: Ticks between two progress reports of a replay.
+PROGRESS_EVERY = 4096
+
+
+def _stepped(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) -> Replayed:
     """Free replay through the controller's own ``step()``, tick after tick."""
     n = len(inputs.q)
     values = np.empty((n, STATE_SIZE))
@@ -85,6 +96,8 @@ def _stepped(inputs: ReplayInputs, ctl: Controller) -> Replayed:
     phase = np.zeros(n, dtype=np.uint8) if gait else None
     role = np.zeros((n, 6), dtype=np.uint8) if gait else None
     for t in range(n):
+        if t % PROGRESS_EVERY == 0:
+            progress(t)
         q_cmd, st = step_checked(ctl, int(inputs.tick[t]), inputs.q[t], float(inputs.d_move[t]))
         values[t], e_zsum[t], z_ref[t] = st.values, st.e_zsum, st.z_ref
         commands[t] = q_cmd.ravel()
@@ -98,16 +111,17 @@ def _stepped(inputs: ReplayInputs, ctl: Controller) -> Replayed:
                 "the changed controller climbs differently on these measurements: compare "
                 "it closed loop with --mode resim",
             )
+    progress(n)
     return values, e_zsum, z_ref, phase, role, commands
 
 
-def free(inputs: ReplayInputs, ctl: Controller) -> Replayed:
-    """Free replay (see :mod:`replay.replay`)."""
+def free(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) -> Replayed:
+    """Free replay (see :mod:`replay.replay`); ``progress(ticks done)`` now and then."""
     check_measurements(inputs)
     n = len(inputs.q)
     ctl.reset(inputs.q[0])
     if not own_step(ctl):
-        return _stepped(inputs, ctl)
+        return _stepped(inputs, ctl, progress)
     advance = ctl.advance  # type: ignore[attr-defined]
     # The step's own float path, the angles flattened once, the results gathered in one buffer.
     flat = array.array("d")
@@ -119,11 +133,17 @@ def free(inputs: ReplayInputs, ctl: Controller) -> Replayed:
     enabled = gc.isenabled()
     gc.disable()
     try:
-        for q, d_move in zip(inputs.q.reshape(n, -1).tolist(), inputs.d_move.tolist(), strict=True):
-            v, s, r = advance(q, d_move, finite)
-            flat.extend(v)
-            sums.append(s)
-            refs.append(r)
+        rows = inputs.q.reshape(n, -1).tolist()
+        moves = inputs.d_move.tolist()
+        for i in range(0, n, PROGRESS_EVERY):
+            progress(i)
+            chunk = zip(rows[i : i + PROGRESS_EVERY], moves[i : i + PROGRESS_EVERY], strict=True)
+            for q, d_move in chunk:
+                v, s, r = advance(q, d_move, finite)
+                flat.extend(v)
+                sums.append(s)
+                refs.append(r)
+        progress(n)
     except AsteriskError:
         raise
     except Exception as err:  # an overridden step method (update, force_margin, ...)
@@ -137,7 +157,7 @@ def free(inputs: ReplayInputs, ctl: Controller) -> Replayed:
     return values, e_zsum, z_ref, None, None, values[:, Q_CMD]
 
 
-def forced(inputs: ReplayInputs, ctl: Controller) -> Replayed:
+def forced(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) -> Replayed:
     """Forced replay (see :mod:`replay.replay`): vectorised for a built-in step, else the
     controller restored from each logged record and its own ``step()`` run."""
     if getattr(ctl, "gait", None) is not None:
@@ -162,7 +182,7 @@ def forced(inputs: ReplayInputs, ctl: Controller) -> Replayed:
         )
     vectorised = getattr(ctl, "forced", None) if own_step(ctl) else None
     if vectorised is not None:
-        return _vectorised(inputs, ctl, vectorised, first)
+        return _vectorised(inputs, ctl, vectorised, first, progress)
     # A controller without a vectorised path, or with its own step(): restore and step.
     values = np.empty((n, STATE_SIZE))
     e_zsum = np.empty(n)
@@ -171,6 +191,8 @@ def forced(inputs: ReplayInputs, ctl: Controller) -> Replayed:
     values[0], e_zsum[0], z_ref[0] = first.values, first.e_zsum, first.z_ref
     commands[0] = q_cmd0.ravel()
     for t in range(1, n):
+        if t % PROGRESS_EVERY == 0:
+            progress(t)
         if isinstance(ctl, FootSpaceController):  # it remembers its start (tick 0)
             ctl.restore(_state(inputs, t - 1), start=first)
         else:  # a user's Controller need not
@@ -178,11 +200,16 @@ def forced(inputs: ReplayInputs, ctl: Controller) -> Replayed:
         q_cmd, st = step_checked(ctl, int(inputs.tick[t]), inputs.q[t], float(inputs.d_move[t]))
         values[t], e_zsum[t], z_ref[t] = st.values, st.e_zsum, st.z_ref
         commands[t] = q_cmd.ravel()
+    progress(n)
     return values, e_zsum, z_ref, None, None, commands
 
 
 def _vectorised(
-    inputs: ReplayInputs, ctl: Controller, vectorised: object, first: ControllerState
+    inputs: ReplayInputs,
+    ctl: Controller,
+    vectorised: object,
+    first: ControllerState,
+    progress: Progress = _done,
 ) -> Replayed:
     n = len(inputs.q)
     p_d = inputs.values[:-1, 18:36].reshape(-1, 6, 3)
@@ -196,6 +223,7 @@ def _vectorised(
     full[0, :STATE_SIZE] = first.values
     full[0, STATE_SIZE:] = (first.e_zsum, first.z_ref)
     for i in range(0, n - 1, FORCED_BLOCK):
+        progress(i)
         block = slice(i, i + FORCED_BLOCK)
         try:
             vectorised(  # type: ignore[operator]
@@ -210,6 +238,7 @@ def _vectorised(
             raise _raised(
                 ctl, err, f"in forced replay of ticks {int(inputs.tick[1 + i])}-{last}"
             ) from err
+    progress(n)
     values, e_zsum, z_ref = full[:, :STATE_SIZE], full[:, STATE_SIZE], full[:, STATE_SIZE + 1]
     check_states(ctl, inputs.tick, values, e_zsum, z_ref)
     return values, e_zsum, z_ref, None, None, values[:, Q_CMD]

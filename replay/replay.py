@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -341,15 +342,25 @@ def replay(
     overrides: dict[str, str] | None = None,
     mode: str = "free",
     tolerance: float = DEFAULT_TOLERANCE,
+    *,
+    progress: Callable[[int, int], None] | None = None,
 ) -> ReplayResult:
-    """Replay ``path`` (module docstring) in ``free`` or ``forced`` mode."""
+    """Replay ``path`` (module docstring) in ``free`` or ``forced`` mode; ``progress(done,
+    total)`` with the ticks replayed so far, now and then."""
     if mode not in ("free", "forced"):
         raise ReplayError(f"mode {mode!r}", "choose free or forced (resim: see resimulate)")
     check_tolerance(tolerance)
     inputs = load_inputs(path)
     ctl = build_controller(inputs, reference, overrides or {})
     run = modes.free if mode == "free" else modes.forced
-    values, e_zsum, z_ref, phase, role, commands = run(inputs, ctl)
+    n = len(inputs.q)
+    report_to = progress
+    if report_to is None:
+        values, e_zsum, z_ref, phase, role, commands = run(inputs, ctl)
+    else:
+        values, e_zsum, z_ref, phase, role, commands = run(
+            inputs, ctl, lambda done: report_to(done, n)
+        )
     report = compare(inputs, values, e_zsum, z_ref, tolerance, commands=commands)
     report |= {
         "mode": mode,

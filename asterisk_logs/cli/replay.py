@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -75,13 +76,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--force", action="store_true", help="let --out and --report overwrite")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar (resim; stderr)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (stderr)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk replay``."""
-    from replay.replay import check_tolerance, load_inputs, replay  # noqa: PLC0415
+    from replay.replay import check_tolerance, load_inputs  # noqa: PLC0415
 
     check_tolerance(args.tolerance)
     if args.mode == "resim" and not args.out:
@@ -100,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     if args.mode == "resim":
         report = _resim(args, overrides)
     else:
-        result = replay(args.log, args.controller, overrides, args.mode, args.tolerance)
+        result = _replay_with_bar(args, overrides)
         report = result.report
         if args.out:
             from replay.output import write_replay_log  # noqa: PLC0415
@@ -113,6 +114,28 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(_text(report, args.out))
     return 0
+
+
+def _replay_with_bar(args: argparse.Namespace, overrides: dict[str, str]) -> Any:
+    """Free or forced replay, with a bar over the log's ticks on a terminal."""
+    from replay.replay import replay  # noqa: PLC0415
+
+    if not wanted(args.no_progress):
+        return replay(args.log, args.controller, overrides, args.mode, args.tolerance)
+    from tqdm import tqdm  # noqa: PLC0415
+
+    bar = tqdm(unit="tick", desc=f"replaying ({args.mode})", file=sys.stderr)
+
+    def advance(done: int, total: int) -> None:
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        return replay(
+            args.log, args.controller, overrides, args.mode, args.tolerance, progress=advance
+        )
+    finally:
+        bar.close()
 
 
 def _resim(args: argparse.Namespace, overrides: dict[str, str]) -> dict[str, Any]:

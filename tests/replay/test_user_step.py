@@ -193,3 +193,22 @@ def test_a_tolerance_that_hides_divergences_is_refused(
     assert f"tolerance {float(value)!r}" in err and "--tolerance a finite number >= 0" in err
     with pytest.raises(ReplayError, match="tolerance"):
         replay(lift_log.path, tolerance=float(value))
+
+
+@pytest.mark.parametrize("mode", ["free", "forced"])
+@pytest.mark.parametrize("own", [False, True])
+def test_replay_reports_its_progress_up_to_every_tick(
+    lift_log: RecordResult, user: Path, mode: str, own: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every path (float, vectorised, the user's step) reports ticks done, rising, up to the
+    log's length; the replay is the same with a report as without."""
+    monkeypatch.setattr(modes, "PROGRESS_EVERY", 16)
+    monkeypatch.setattr(modes, "FORCED_BLOCK", 16)
+    ref = f"{user}:Counted" if own else None
+    seen: list[tuple[int, int]] = []
+    r = replay(lift_log.path, reference=ref, mode=mode, progress=lambda d, n: seen.append((d, n)))
+    done = [d for d, _ in seen]
+    assert done == sorted(done) and done[-1] == seen[-1][1] == r.report["ticks"] == 80
+    assert len(done) > 3
+    plain = replay(lift_log.path, reference=ref, mode=mode)
+    assert plain.values.tobytes() == r.values.tobytes()
