@@ -126,7 +126,8 @@ def record_dynamixel(  # noqa: PLR0917 (the recording's settings)
             observers: list[Observer] = [watch, *([progress] if progress else [])]
 
             def finish_stalled(reason: str) -> None:
-                # The servos keep their last goals (torque on): the robot holds where it is.
+                # The servos keep their last goals (torque on, whatever torque_off_on_close
+                # says: the stalled main thread may own the bus): the robot holds where it is.
                 t = log.last_t_ns
                 w.write_last("/events", t, event_payload(t, ERROR, f"end: {reason}"), STALL_S)
                 w.close(timeout_s=STALL_S)

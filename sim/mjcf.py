@@ -267,6 +267,7 @@ def to_mjcf(scene: Scene) -> str:
     ]
     rungs = scene.rung_heights_m()
     top = rungs[-1] + 0.1
+    # The rails only show the ladder (they touch nothing): nominal, also in a perturbed world.
     for side, y in (("left", width), ("right", -width)):
         lines.append(
             f'    <geom name="rail_{side}" type="box" pos="{_vec(d + 0.02, y, top / 2)}" '

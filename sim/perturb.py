@@ -148,8 +148,10 @@ class Perturbation:
 def draw(seed: int, n_rungs: int, bounds: Bounds = BOUNDS) -> Perturbation:
     """The world of ``seed`` (>= 1) for a ladder of ``n_rungs`` rungs.
 
-    numpy's PCG64 generator; the same seed gives the same values on every machine (and the
-    values themselves are what a log keeps).
+    numpy's PCG64 generator: the same seed and rung count give the same values on every
+    machine with the same numpy (its ``uniform`` stream may change between versions, and the
+    rungs are drawn first, so another rung count draws another world); the values themselves
+    are what a log keeps, and rebuild the run anywhere.
     """
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 1:
         raise ParameterError(

@@ -148,6 +148,7 @@ class FootSpaceController:
         else:
             self._p_x0 = []
         self._p_d_flat = np.asarray(state.p_d, dtype=np.float64).ravel().tolist()
+        # The held J1 angles are the commanded ones (a reset takes them inside J1's range).
         self._plane = np.asarray(state.q_cmd, dtype=np.float64)[:, 0].tolist()
         self._z_ref = float(state.z_ref)
         self._tick = int(state.tick) + 1

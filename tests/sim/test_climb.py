@@ -1,5 +1,6 @@
 """The climbing gait in simulation: rungs climbed, hooks on the right rungs (simulator truth),
-servo saturation, determinism; the issue's criteria for both controllers and three ladders."""
+servo saturation, determinism; the climb criteria for both controllers, nominal and perturbed
+worlds, and the same outcome on two BLAS kernels."""
 
 from __future__ import annotations
 
