@@ -170,6 +170,7 @@ class SimBackend:
             k = int(self._rung_of[other])
             rung[leg] = k if rung[leg] < 0 else min(rung[leg], k)
         quat = np.array(d.xquat[self._body])
+        feet = d.site_xpos[self._foot_site]  # a copy (fancy index): each hook centre
         z_axis = d.xmat[self._body].reshape(3, 3)[:, 2]
         return Truth(
             t_ns=self._t_ns,
@@ -178,9 +179,9 @@ class SimBackend:
             foot_force=force,
             hook_rung=rung,
             tilt_rad=float(np.arccos(np.clip(z_axis[2], -1.0, 1.0))),
-            hook_centre=d.site_xpos[self._foot_site][:, ::2],  # (x, z): the rungs run along y
+            hook_centre=feet[:, ::2],  # (x, z): the rungs run along y
             hook_base=d.geom_xpos[self._hook_base][:, ::2],
-            hook_y=np.array(d.site_xpos[self._foot_site][:, 1]),
+            hook_y=feet[:, 1],
         )
 
     # ------------------------------------------------------------ internals

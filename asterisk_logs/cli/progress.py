@@ -37,6 +37,12 @@ class Progress:
             total=None if self._climb else ticks, unit="tick", desc=desc, file=sys.stderr
         )
 
+    @classmethod
+    def for_scenario(cls, desc: str, scenario: Any, controller: Any) -> Progress:
+        """The bar of a run of ``scenario``: its ticks, or for a climb the rungs climbed."""
+        rungs = scenario.rungs if scenario.name == "climb" else None
+        return cls(desc, scenario.ticks, controller, rungs)
+
     def __call__(self, event: TickEvent) -> None:
         self.bar.update(1)
         if self._climb:

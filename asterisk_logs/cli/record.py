@@ -107,8 +107,7 @@ def run(args: argparse.Namespace) -> int:
     world = perturbation_from_args(args, scenario.rungs)
     progress = None
     if wanted(args.no_progress):
-        rungs = (args.rungs or 3) if args.scenario == "climb" else None
-        progress = Progress(f"recording {out.name}", scenario.ticks, controller, rungs)
+        progress = Progress.for_scenario(f"recording {out.name}", scenario, controller)
 
     live = None
     if args.view or args.view_save:

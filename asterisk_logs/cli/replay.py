@@ -152,8 +152,7 @@ def _resim(args: argparse.Namespace, overrides: dict[str, str]) -> dict[str, Any
             return None
         from asterisk_logs.cli.progress import Progress  # noqa: PLC0415
 
-        rungs = scenario.rungs if scenario.name == "climb" else None
-        bars.append(Progress("resimulating", scenario.ticks, ctl, rungs))
+        bars.append(Progress.for_scenario("resimulating", scenario, ctl))
         return bars[-1]
 
     try:

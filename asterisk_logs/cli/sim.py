@@ -68,8 +68,7 @@ def run(args: argparse.Namespace) -> int:
     world = perturbation_from_args(args, scenario.rungs)
     progress = None
     if wanted(args.no_progress):
-        rungs = (args.rungs or 3) if args.scenario == "climb" else None
-        progress = Progress(f"simulating {args.scenario}", scenario.ticks, runner, rungs)
+        progress = Progress.for_scenario(f"simulating {args.scenario}", scenario, runner)
     try:
         result = simulate(
             model,

@@ -31,7 +31,12 @@ from asterisk_logs.controllers.footspace import (
     force_margin_eq5,
     leg_sum,
 )
-from asterisk_logs.controllers.proposed_params import GAIN_RANGE, R_RANGE_M, SWITCH
+from asterisk_logs.controllers.proposed_params import (
+    GAIN_RANGE,
+    R_RANGE_M,
+    SWITCH,
+    j1_hold_param,
+)
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
@@ -71,16 +76,7 @@ class PreviousParams(ControllerParams):
         SWITCH,
     )
 
-    j1_hold: float = param(
-        1.0,
-        "1",
-        "paper IV-A (the body moves up by the second and the third joints only): 1 = each "
-        "leg's J1 holds the angle it had when the controller took over and the feet move in "
-        "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
-        "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
-        "rung passes that joint's height (docs/gait.md)",
-        SWITCH,
-    )
+    j1_hold: float = j1_hold_param()
 
     #: Logs recorded before ``balance_load`` and ``j1_hold`` existed ran the printed term and
     #: the free 3-D IK.

@@ -5,12 +5,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from asterisk_logs.controllers.base import ControllerParams, param
 from asterisk_logs.errors import ParameterError
 
-__all__ = ["GAIN_RANGE", "HORIZONTAL_U", "R_RANGE_M", "SWITCH", "X_FALLBACK_TIE", "ProposedParams"]
+__all__ = [
+    "GAIN_RANGE",
+    "HORIZONTAL_U",
+    "R_RANGE_M",
+    "SWITCH",
+    "X_FALLBACK_TIE",
+    "ProposedParams",
+    "j1_hold_param",
+]
 
 _PAPER = "paper IV-D"
 #: A gain per sample corrects that fraction of an error each sample: above 1 it overshoots.
@@ -21,6 +29,23 @@ R_RANGE_M = (0.001, 0.100)
 SWITCH = (0.0, 1.0)
 #: b1, b2 are thresholds on s_dz, the z part of a unit supporting direction.
 _DIRECTION = (-1.0, 1.0)
+
+
+def j1_hold_param() -> Any:
+    """The ``j1_hold`` field of both controllers' parameters
+    (:attr:`asterisk_logs.controllers.footspace.FootSpaceController.holds_j1`)."""
+    return param(
+        1.0,
+        "1",
+        "paper IV-A (the body moves up by the second and the third joints only): 1 = each "
+        "leg's J1 holds the angle it had when the controller took over and the feet move in "
+        "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
+        "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
+        "rung passes that joint's height (docs/gait.md)",
+        SWITCH,
+    )
+
+
 #: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
 X_FALLBACK_TIE = 0.05
 #: x_follow: a U is horizontal (x along it) where |s_dx| is at least this (within 60 deg of
@@ -104,16 +129,7 @@ class ProposedParams(ControllerParams):
         SWITCH,
     )
 
-    j1_hold: float = param(
-        1.0,
-        "1",
-        "paper IV-A (the body moves up by the second and the third joints only): 1 = each "
-        "leg's J1 holds the angle it had when the controller took over and the feet move in "
-        "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
-        "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
-        "rung passes that joint's height (docs/gait.md)",
-        SWITCH,
-    )
+    j1_hold: float = j1_hold_param()
 
     #: Logs recorded before ``x_limit``, ``d_ramp``, ``x_follow`` and ``j1_hold`` existed ran
     #: eqs. (8)/(9) as printed and the free 3-D IK.
