@@ -1,0 +1,104 @@
+"""The reference runs of tests/data/golden (tests/golden.py) hold: each golden log replays
+through its controller identically, recording it again writes the same messages, and each
+``asterisk sim --json`` summary comes out the same (the wall-clock keys aside).
+
+Bit for bit on the BLAS kernel the golden files were written on (``kernel.json``); on another
+kernel (``OPENBLAS_CORETYPE``, another CPU) the last bits of a float may differ, so there every
+float agrees within ``KERNEL_TOLERANCE`` and everything else exactly. A run recorded here and
+now replays bit for bit on any kernel.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from asterisk_logs.log.load import open_log
+from replay.replay import replay
+from tests.golden import (
+    CHAOTIC,
+    DATA,
+    KERNEL_TOLERANCE,
+    RUNS,
+    SUMMARIES,
+    close,
+    run_json,
+    same_kernel,
+    without_wall_clock,
+)
+
+#: Metadata that is the recording's moment, not its content.
+_MOMENT = ("start_wall_time_ns",)
+
+
+def _messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """Every message of an MCAP file by topic: (log time, payload), read by mcap itself."""
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with path.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return out
+
+
+def _record(name: str, out: Path) -> dict[str, Any]:
+    code, result = run_json([*RUNS[name], "--out", str(out)])
+    result.pop("out")
+    return {"exit": code, "record": result}
+
+
+@pytest.mark.parametrize("name", sorted(RUNS))
+def test_golden_log_replays_identically(name: str) -> None:
+    report = replay(DATA / name).report
+    assert report.get("phases_and_roles_identical", True)
+    if same_kernel():
+        assert report["identical"], {k: v["max_abs"] for k, v in report["signals"].items()}
+    else:
+        assert all(s["max_abs"] <= KERNEL_TOLERANCE for s in report["signals"].values())
+
+
+@pytest.mark.parametrize("name", sorted(RUNS))
+def test_recording_again_writes_the_same_log(name: str, tmp_path: Path) -> None:
+    out = tmp_path / name
+    result = _record(name, out)
+    golden = json.loads((DATA / f"{name}.json").read_text())
+    new, old = open_log(out), open_log(DATA / name)
+    meta_new, meta_old = dict(new.metadata), dict(old.metadata)
+    for meta in (meta_new, meta_old):
+        meta["run"] = {k: v for k, v in meta["run"].items() if k not in _MOMENT}
+    assert meta_new == meta_old
+    assert new.topics == old.topics
+    if same_kernel():
+        assert result == golden
+        messages_new, messages_old = _messages(out), _messages(DATA / name)
+        assert messages_new.keys() == messages_old.keys()
+        for topic, messages in messages_old.items():
+            assert messages_new[topic] == messages, topic
+        assert replay(out).report["identical"]
+        return
+    assert close(result, golden)
+    for topic in old.topics:
+        a, b = new.frame(topic), old.frame(topic)
+        assert list(a.columns) == list(b.columns), topic
+        np.testing.assert_array_equal(a.index, b.index)
+        for column in b.columns:
+            if b[column].dtype.kind == "f":
+                np.testing.assert_allclose(a[column], b[column], rtol=0, atol=KERNEL_TOLERANCE)
+            else:
+                assert a[column].tolist() == b[column].tolist(), (topic, column)
+    assert replay(out).report["identical"]  # recorded on this kernel: bit for bit
+
+
+@pytest.mark.parametrize("name", sorted(SUMMARIES))
+def test_sim_summary_is_unchanged(name: str) -> None:
+    code, summary = run_json(SUMMARIES[name])
+    new = {"exit": code, "summary": without_wall_clock(summary)}
+    golden: dict[str, Any] = json.loads((DATA / name).read_text())
+    if same_kernel():
+        assert new == golden
+    else:
+        assert close(new, golden, None if name in CHAOTIC else KERNEL_TOLERANCE)
