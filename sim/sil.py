@@ -16,9 +16,9 @@ import time
 import numpy as np
 
 from asterisk_logs.dynamixel import table as dt
+from asterisk_logs.dynamixel.emulator import BusEmulator
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
 from sim.backend import SimBackend
-from sim.emulator import BusEmulator
 from sim.experiment import SETTLE_S
 from sim.mjcf import Scene
 from sim.servo import ServoModel

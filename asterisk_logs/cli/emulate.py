@@ -42,9 +42,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk emulate``."""
+    from asterisk_logs.dynamixel.emulator import BusEmulator, parse_faults  # noqa: PLC0415
     from asterisk_logs.dynamixel.table import baud_register, check_return_delay  # noqa: PLC0415
     from asterisk_logs.errors import ParameterError  # noqa: PLC0415
-    from sim.emulator import BusEmulator, parse_faults  # noqa: PLC0415
 
     baud_register(args.baud)
     check_return_delay(args.return_delay)

@@ -1,3 +1,3 @@
-"""The Dynamixel DX-117 side: control table and conversions; the backend."""
+"""The Dynamixel DX-117 side: control table and conversions, the backend, the bus emulator."""
 
 from __future__ import annotations

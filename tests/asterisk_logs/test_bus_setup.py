@@ -16,9 +16,9 @@ import pytest
 from asterisk_logs.cli import main
 from asterisk_logs.dynamixel import table as dt
 from asterisk_logs.dynamixel.backend import load_config
+from asterisk_logs.dynamixel.emulator import BusEmulator
 from asterisk_logs.dynamixel.setup import MIN_MOVE_COUNTS, positive_move
 from asterisk_logs.log.load import open_log
-from sim.emulator import BusEmulator
 
 pytestmark = pytest.mark.usefixtures("short_bus_timeouts")
 

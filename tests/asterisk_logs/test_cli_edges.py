@@ -25,7 +25,7 @@ WORK = (
     "replay.replay.load_inputs",
     "replay.resim.resimulate",
     "replay.views.build_recording",
-    "sim.emulator.BusEmulator",
+    "asterisk_logs.dynamixel.emulator.BusEmulator",
     "asterisk_logs.log.load.open_log",
 )
 

@@ -12,9 +12,9 @@ from asterisk_logs.analysis.lift import lift_postures
 from asterisk_logs.backend import Backend
 from asterisk_logs.dynamixel import table as dt
 from asterisk_logs.dynamixel.backend import BusError, DynamixelBackend, DynamixelConfig
+from asterisk_logs.dynamixel.emulator import BusEmulator, Faults
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
-from sim.emulator import BusEmulator, Faults
 
 pytestmark = pytest.mark.usefixtures("short_bus_timeouts")
 

@@ -35,8 +35,8 @@ def main() -> None:
     ctl = make_controller("proposed", model)
     if len(sys.argv) > 4 and sys.argv[4] == "dynamixel":
         from asterisk_logs.dynamixel.backend import DynamixelConfig  # noqa: PLC0415
+        from asterisk_logs.dynamixel.emulator import BusEmulator  # noqa: PLC0415
         from recorder.hardware import record_dynamixel  # noqa: PLC0415
-        from sim.emulator import BusEmulator  # noqa: PLC0415
 
         with BusEmulator() as bus:
             config = DynamixelConfig(bus.path)

@@ -13,12 +13,12 @@ from asterisk_logs.cli import main
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.dynamixel import table as dt
 from asterisk_logs.dynamixel.backend import DynamixelConfig
+from asterisk_logs.dynamixel.emulator import BusEmulator
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import open_log
 from asterisk_logs.scenarios import hold
 from recorder.hardware import record_dynamixel
-from sim.emulator import BusEmulator
 
 pytestmark = pytest.mark.usefixtures("short_bus_timeouts")
 

@@ -11,7 +11,7 @@ import pytest
 from dynamixel_sdk import port_handler
 
 from asterisk_logs.dynamixel import table as dt
-from sim.emulator import BusEmulator, Faults, checksum, parse_faults
+from asterisk_logs.dynamixel.emulator import BusEmulator, Faults, checksum, parse_faults
 
 pytestmark = pytest.mark.usefixtures("short_bus_timeouts")
 

@@ -11,7 +11,8 @@ loop, :mod:`sim.sil`).
 
 Faults, each with its probability per reply: ``drop`` (no reply), ``corrupt`` (bad checksum),
 ``late`` (the reply comes after the SDK has given up: it is then taken as the answer to the next
-request, as FACTS.md measured), ``wrong_id`` (another servo's id), ``error`` (overload bit set).
+request, as the SDK does on a real bus), ``wrong_id`` (another servo's id), ``error`` (overload
+bit set).
 """
 
 from __future__ import annotations
