@@ -203,7 +203,7 @@ def _proposed_rows(tr: PaperTrace) -> list[Row]:
             "proposed.still_E", "proposed", "IV-D, Fig. 9",
             "E1, E2, E4, E5 converge around 5 mm in the first 200 samples", "≈ 5 mm each",
             " / ".join(f"{v:.1f}" for v in side) + " mm",
-            TOLERANCES["magnitude"] + " each",
+            TOLERANCES["magnitude"].replace(":", " on each leg:", 1),
             bool(np.all(np.abs(side - PAPER["still_E_mm"]) <= PLOT_MM)), side.tolist(),
         ),
         Row(
