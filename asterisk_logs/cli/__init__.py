@@ -16,6 +16,7 @@ from asterisk_logs.cli import (
     demo,
     emulate,
     logs,
+    paper,
     record,
     replay,
     sim,
@@ -28,6 +29,7 @@ __all__ = ["main"]
 #: verb -> function adding its subparser (the subparser's ``func`` default runs it).
 VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None]] = {
     "analyze": analyze.register,
+    "paper": paper.register,
     "calibrate": calibrate.register,
     "controllers": controllers.register,
     "sim": sim.register,

@@ -1,0 +1,205 @@
+"""``asterisk paper``: the paper's experiments IV-D and IV-E, run and compared with the paper."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from asterisk_logs.analysis.paper import TOLERANCES, PaperReport, paper_report
+from asterisk_logs.analysis.paper_render import RESULT, markdown
+from asterisk_logs.analysis.paper_trace import METHODS, PaperTrace, trace_from_log
+from asterisk_logs.cli.common import (
+    add_geometry_option,
+    add_set_option,
+    check_output,
+    model_from_args,
+    print_json,
+    table,
+    verb_parser,
+)
+from asterisk_logs.errors import ParameterError
+from asterisk_logs.geometry import RobotModel
+
+__all__ = ["EXIT_FAILED_ROWS", "register", "run", "simulate_traces"]
+
+#: Exit code of ``--check`` when a row is outside its tolerance.
+EXIT_FAILED_ROWS = 1
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``paper`` verb."""
+    p = verb_parser(
+        sub,
+        "paper",
+        "run the paper's experiments (IV-D proposed, IV-E previous) in the simulator, or read "
+        "their logs, and compare every reported value with the paper's; writes only --out",
+        "asterisk paper --out paper-report\n"
+        "  asterisk paper --log proposed.mcap --log previous.mcap --check",
+    )
+    p.add_argument(
+        "--log",
+        action="append",
+        default=[],
+        metavar="FILE.mcap",
+        help="report on a recorded paper-lift log instead of a fresh run (one per method: "
+        "asterisk record --scenario paper-lift --controller proposed|previous)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write DIR/report.md, DIR/report.json and the figures DIR/paper-fig9.png, "
+        "DIR/paper-fig10.png (refuses a non-empty DIR without --force)",
+    )
+    p.add_argument("--force", action="store_true", help="let --out write into a non-empty DIR")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--markdown", action="store_true", help="print the report as Markdown")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help=f"exit {EXIT_FAILED_ROWS} when a row is outside its tolerance (for CI)",
+    )
+    p.add_argument(
+        "--realistic",
+        action="store_true",
+        help="fresh runs: servo dead band, 0.29 deg encoder counts and gear friction",
+    )
+    add_set_option(p)
+    add_geometry_option(p)
+    p.set_defaults(func=run)
+
+
+def _overrides(items: list[str], model: RobotModel) -> dict[str, dict[str, str]]:
+    """``--set`` per method: ``NAME=V`` goes to each controller with NAME, ``method.NAME=V``
+    to that one; a name no controller has is refused."""
+    from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
+
+    names = {
+        m: {d["name"] for d in make_controller(m, model, {}).params.describe()} for m in METHODS
+    }
+    out: dict[str, dict[str, str]] = {m: {} for m in METHODS}
+    for name, value in parse_overrides(items).items():
+        method, dot, pname = name.rpartition(".")
+        if dot and method not in METHODS:
+            raise ParameterError(
+                f"--set {name}={value}: no method {method!r}", "prefix proposed. or previous."
+            )
+        targets = [method] if dot else [m for m in METHODS if pname in names[m]]
+        if not targets or any(pname not in names[m] for m in targets):
+            known = ", ".join(sorted(names["proposed"] | names["previous"]))
+            raise ParameterError(f"--set {name}: no such controller parameter", f"one of {known}")
+        for m in targets:
+            out[m][pname] = value
+    for m in METHODS:
+        make_controller(m, model, out[m])  # refuse a bad value before any run
+    return out
+
+
+def simulate_traces(
+    model: RobotModel,
+    overrides: dict[str, dict[str, str]] | None = None,
+    *,
+    realistic: bool = False,
+) -> dict[str, PaperTrace]:
+    """Run the paper-lift of both methods in the simulator (``asterisk sim paper-lift``)."""
+    from asterisk_logs.analysis.paper_trace import trace_from_sim  # noqa: PLC0415
+    from asterisk_logs.controllers import make_controller  # noqa: PLC0415
+    from asterisk_logs.scenarios import prepare  # noqa: PLC0415
+    from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only here)
+
+    traces = {}
+    for method in METHODS:
+        ctl = make_controller(method, model, (overrides or {}).get(method, {}))
+        scenario, runner = prepare("paper-lift", ctl, model.ladder.rung_spacing_m)
+        traces[method] = trace_from_sim(simulate(model, runner, scenario, realistic=realistic))
+    return traces
+
+
+def _from_logs(paths: list[str]) -> dict[str, PaperTrace]:
+    if len(paths) > len(METHODS):
+        raise ParameterError(
+            f"{len(paths)} --log files", "give at most one log per method (proposed, previous)"
+        )
+    traces: dict[str, PaperTrace] = {}
+    for path in paths:
+        tr = trace_from_log(path)
+        if tr.method in traces:
+            raise ParameterError(
+                f"--log {path} and --log {traces[tr.method].source} both ran {tr.method}",
+                "give one log of each method",
+            )
+        traces[tr.method] = tr
+    return traces
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    if args.log and (args.set or args.realistic or args.geometry):
+        raise ParameterError(
+            "--log with --set, --realistic or --geometry",
+            "a log keeps the parameters, servos and geometry it ran with: drop those options",
+        )
+    if args.json and args.markdown:
+        raise ParameterError("--json with --markdown", "choose one output format")
+    if args.out is not None:
+        check_output(Path(args.out), args.force, "--out", folder=True)
+
+
+def _text(report: PaperReport) -> str:
+    rows = [[r.key, r.paper, r.ours, RESULT[r.passed].strip("*").upper()] for r in report.rows]
+    d = report.to_dict()
+    lines = [
+        "The paper's experiments (IV-D proposed, IV-E previous) against "
+        + ", ".join(f"{m}: {t.source} ({t.servo} servos)" for m, t in report.traces.items()),
+        table(["row", "paper", "ours", "result"], rows),
+        f"{d['passed']} pass, {d['failed']} fail, {d['not_measured']} not measured",
+        "tolerances:",
+        *(f"  {k}: {v}" for k, v in TOLERANCES.items()),
+        "(each row's claim and tolerance, the contact, force-proxy and premise tables: "
+        "--markdown or --out DIR)",
+    ]
+    return "\n".join(lines)
+
+
+def _write(report: PaperReport, out: Path) -> None:
+    from asterisk_logs.analysis.paper_figures import write_figures  # noqa: PLC0415
+
+    out.mkdir(exist_ok=True)
+    figures = write_figures(report, out)
+    (out / "report.md").write_text(markdown(report, {m: p.name for m, p in figures.items()}))
+    (out / "report.json").write_text(json.dumps(_json_ready(report.to_dict()), indent=2) + "\n")
+    names = ", ".join(p.name for p in (out / "report.md", out / "report.json", *figures.values()))
+    print(f"wrote {out}: {names}", file=sys.stderr)
+
+
+def _json_ready(obj: Any) -> Any:
+    """NaN and inf as null, as print_json writes them."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_ready(v) for v in obj]
+    return obj
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``asterisk paper``."""
+    _check_args(args)
+    if args.log:
+        traces = _from_logs(args.log)
+    else:
+        model = model_from_args(args)
+        traces = simulate_traces(model, _overrides(args.set, model), realistic=args.realistic)
+    report = paper_report(traces.get("proposed"), traces.get("previous"))
+    if args.out is not None:
+        _write(report, Path(args.out))
+    if args.json:
+        print_json(report.to_dict())
+    elif args.markdown:
+        print(markdown(report), end="")
+    else:
+        print(_text(report))
+    return EXIT_FAILED_ROWS if args.check and report.failed else 0
