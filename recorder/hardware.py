@@ -19,22 +19,19 @@ from asterisk_logs.dynamixel import table as dt
 from asterisk_logs.dynamixel.backend import DynamixelBackend, DynamixelConfig
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.log import schema
+from asterisk_logs.log.encode import ERROR, INFO, event_payload, stamp
+from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 from asterisk_logs.loop import Observer, TickEvent, run
 from asterisk_logs.scenarios import Scenario
-from recorder.encode import stamp
 from recorder.record import (
-    ERROR,
-    INFO,
     STALL_S,
     LogObserver,
     RecordResult,
-    event_payload,
     geometry_file_bytes,
     geometry_metadata,
     run_metadata,
     stop_on_signals,
 )
-from recorder.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 
 __all__ = ["SafetyMonitor", "record_dynamixel"]
 

@@ -29,36 +29,29 @@ from asterisk_logs.controllers.base import Controller
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import kinematics
 from asterisk_logs.log import schema
-from asterisk_logs.log.cdr import CdrWriter
-from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
-from asterisk_logs.scenarios import Scenario
-from recorder.encode import (
+from asterisk_logs.log.encode import (
+    ERROR,
     IDENTITY_POSE,
+    INFO,
+    WARN,
     ContactEncoder,
     JointStateEncoder,
     StateEncoder,
     TfEncoder,
-    stamp,
+    event_payload,
 )
-from recorder.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
+from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
+from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
+from asterisk_logs.scenarios import Scenario
 
 if TYPE_CHECKING:
     from sim.perturb import Perturbation
 
-__all__ = ["LogObserver", "RecordResult", "event_payload", "record_sim", "run_metadata"]
+__all__ = ["LogObserver", "RecordResult", "record_sim", "run_metadata"]
 
-#: rcl_interfaces/Log levels.
-INFO, WARN, ERROR = 20, 30, 40
 #: Time a run has after SIGINT/SIGTERM to reach its next tick before the watchdog finishes the
 #: log [s]: a tick is 17.6 ms, so this is a controller stalled in its step.
 STALL_S = 2.0
-
-
-def event_payload(t_ns: int, level: int, text: str, name: str = "asterisk") -> bytes:
-    """An rcl_interfaces/msg/Log message for /events."""
-    sec, nsec = stamp(t_ns)
-    w = CdrWriter().write("i", sec).write("I", nsec).write("B", level)
-    return w.string(name).string(text).string("").string("").write("I", 0).payload()
 
 
 class LogObserver:

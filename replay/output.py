@@ -15,9 +15,8 @@ import numpy as np
 
 from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.kinematics import kinematics
-from recorder.encode import JointStateEncoder, StateEncoder
-from recorder.record import event_payload
-from recorder.writer import LogWriter
+from asterisk_logs.log.encode import JointStateEncoder, StateEncoder, event_payload
+from asterisk_logs.log.writer import LogWriter
 from replay.replay import ReplayInputs, ReplayResult, state_array
 
 __all__ = ["write_replay_log"]

@@ -130,7 +130,7 @@ def export(args: argparse.Namespace) -> int:
 
 def recover(args: argparse.Namespace) -> int:
     """Run ``asterisk recover``."""
-    from recorder.recover import recover as rescue  # noqa: PLC0415
+    from asterisk_logs.log.recover import recover as rescue  # noqa: PLC0415
 
     src, dst = Path(args.log), Path(args.out)
     if src.resolve() == dst.resolve():

@@ -16,9 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from asterisk_logs.log import schema
-from recorder.encode import stamp
-from recorder.mcap_chunks import ChunkWriter
-from recorder.record import event_payload
+from asterisk_logs.log.encode import event_payload, stamp
+from asterisk_logs.log.mcap_chunks import ChunkWriter
 
 _HEAD = struct.Struct("<BQ")
 

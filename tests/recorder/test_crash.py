@@ -19,8 +19,8 @@ from mcap.reader import make_reader
 from asterisk_logs.cli import main
 from asterisk_logs.log.load import LogDamageWarning, LogFormatError, open_log
 from asterisk_logs.log.scan import scan
+from asterisk_logs.log.writer import LogWriteError, check_flush_interval
 from recorder.record import RecordResult
-from recorder.writer import LogWriteError, check_flush_interval
 
 CHILD = Path(__file__).with_name("crash_child.py")
 ROOT = Path(__file__).resolve().parents[2]

@@ -19,8 +19,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import LogFormatError, open_log
+from asterisk_logs.log.writer import LogWriter
 from recorder.record import RecordResult
-from recorder.writer import LogWriter
 
 
 def _rosbags_messages(path: Path) -> dict[str, list[object]]:
@@ -169,7 +169,7 @@ def test_another_schema_major_version_is_refused(tmp_path: Path) -> None:
 
 def test_unknown_channels_use_the_generic_decoder(tmp_path: Path) -> None:
     """A JointState of other joints does not fit our fixed layout: decoded generically."""
-    from recorder.encode import stamp  # noqa: PLC0415
+    from asterisk_logs.log.encode import stamp  # noqa: PLC0415
 
     path = tmp_path / "other.mcap"
     layout = schema.joint_state_layout(names=("a", "b"))
@@ -187,7 +187,7 @@ def test_our_chunk_writer_matches_the_mcap_library_writer(tmp_path: Path) -> Non
     """The same records through mcap's Writer and through ours read back identically."""
     from mcap.writer import Writer  # noqa: PLC0415
 
-    from recorder.mcap_chunks import ChunkWriter  # noqa: PLC0415
+    from asterisk_logs.log.mcap_chunks import ChunkWriter  # noqa: PLC0415
 
     rng = np.random.default_rng(3)
     messages = [

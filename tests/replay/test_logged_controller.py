@@ -10,8 +10,8 @@ import pytest
 
 from asterisk_logs.cli import main
 from asterisk_logs.log.load import open_log
+from asterisk_logs.log.writer import LogWriter
 from recorder.record import RecordResult
-from recorder.writer import LogWriter
 from replay.replay import ReplayError, replay
 
 EVIL = textwrap.dedent("""

@@ -17,8 +17,8 @@ from asterisk_logs.gait.climb import ClimbGait
 from asterisk_logs.geometry import default_model
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import open_log
+from asterisk_logs.log.writer import LogWriter
 from recorder.record import RecordResult
-from recorder.writer import LogWriter
 from replay.replay import ReplayError, build_controller, climb_gait, load_inputs, replay
 
 

@@ -15,8 +15,8 @@ from asterisk_logs.cli import main
 from asterisk_logs.errors import ControllerError
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import open_log
+from asterisk_logs.log.writer import LogWriter
 from recorder.record import RecordResult
-from recorder.writer import LogWriter
 from replay import modes
 from replay.replay import ReplayError, build_controller, load_inputs, replay
 

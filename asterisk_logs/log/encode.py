@@ -17,16 +17,38 @@ from asterisk_logs.controllers.state import STATE_SIZE, ControllerState
 from asterisk_logs.geometry import N_LEGS
 from asterisk_logs.kinematics import FloatArray, Kinematics
 from asterisk_logs.log import schema
+from asterisk_logs.log.cdr import CdrWriter
 
-__all__ = ["ContactEncoder", "JointStateEncoder", "StateEncoder", "TfEncoder", "stamp"]
+__all__ = [
+    "ERROR",
+    "INFO",
+    "WARN",
+    "ContactEncoder",
+    "JointStateEncoder",
+    "StateEncoder",
+    "TfEncoder",
+    "event_payload",
+    "stamp",
+]
 
 _STAMP = struct.Struct("<iI")
+
+
+#: rcl_interfaces/Log levels.
+INFO, WARN, ERROR = 20, 30, 40
 
 
 def stamp(t_ns: int) -> tuple[int, int]:
     """builtin_interfaces/Time (sec, nanosec) of a log time [ns] (negative times floor)."""
     sec, nsec = divmod(int(t_ns), 1_000_000_000)
     return sec, nsec
+
+
+def event_payload(t_ns: int, level: int, text: str, name: str = "asterisk") -> bytes:
+    """An rcl_interfaces/msg/Log message for /events."""
+    sec, nsec = stamp(t_ns)
+    w = CdrWriter().write("i", sec).write("I", nsec).write("B", level)
+    return w.string(name).string(text).string("").string("").write("I", 0).payload()
 
 
 class JointStateEncoder:

@@ -28,7 +28,7 @@ from mcap.records import Channel
 from asterisk_logs.log.errors import LogFormatError
 from asterisk_logs.log.metadata import RECOVERY, recovery_marks
 from asterisk_logs.log.scan import ChannelData, Scan, scan
-from recorder.writer import LogWriter
+from asterisk_logs.log.writer import LogWriter
 
 __all__ = ["Recovery", "recover"]
 

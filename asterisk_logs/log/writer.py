@@ -1,7 +1,7 @@
 """Crash-safe MCAP writer: chunked, zstd, CRCs; closes a chunk and fsyncs at least every
 ``flush_interval_s`` of wall time so that a SIGKILL loses at most that much.
 
-The MCAP records are written by :class:`recorder.mcap_chunks.ChunkWriter` (our message packing,
+The MCAP records are written by :class:`~asterisk_logs.log.mcap_chunks.ChunkWriter` (our packing,
 the mcap library's record classes for chunks, indexes and summary: the library's ``Writer`` cost
 too much per message for the recorder's speed target). Every flush closes the open chunk,
 writes it out and ``os.fsync``s the file. Flushes happen on time, not on ticks: a background
@@ -25,8 +25,8 @@ from typing import BinaryIO
 from asterisk_logs import __version__
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.log import schema
+from asterisk_logs.log.mcap_chunks import ChunkWriter
 from asterisk_logs.log.scan import ChannelData
-from recorder.mcap_chunks import ChunkWriter
 
 __all__ = [
     "DEFAULT_FLUSH_INTERVAL_S",
@@ -176,7 +176,7 @@ class LogWriter:
         self, name: str, media_type: str, data: bytes, log_time_ns: int, crc: bool = True
     ) -> None:
         """An attachment (the geometry file, the MJCF); ``crc`` False stores CRC 0 (see
-        :meth:`recorder.mcap_chunks.ChunkWriter.add_attachment`)."""
+        :meth:`asterisk_logs.log.mcap_chunks.ChunkWriter.add_attachment`)."""
         with self._lock:
             self._mcap.add_attachment(
                 create_time=time.time_ns(),
