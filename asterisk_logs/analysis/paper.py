@@ -107,6 +107,20 @@ class Row:
     passed: bool | None
     value: Any = None
 
+    def __post_init__(self) -> None:
+        # Plain Python values (numpy's bool_ and float64 compare and serialise differently).
+        if self.passed is not None:
+            object.__setattr__(self, "passed", bool(self.passed))
+        object.__setattr__(self, "value", _plain(self.value))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray | list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
 
 @dataclass(frozen=True)
 class PaperReport:
