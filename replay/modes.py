@@ -19,7 +19,7 @@ import numpy as np
 
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.footspace import FootSpaceController
-from asterisk_logs.controllers.state import STATE_SIZE, ControllerState
+from asterisk_logs.controllers.state import STATE_SIZE, STATE_SLICES, ControllerState
 from asterisk_logs.errors import AsteriskError, ControllerError
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.loop import check_states, step_checked
@@ -32,8 +32,8 @@ __all__ = ["FORCED_BLOCK", "Replayed", "check_measurements", "forced", "free", "
 
 #: Ticks per vectorised block of forced replay: fits the caches (measured best of 256-40,000).
 FORCED_BLOCK = 2048
-#: Where the joint commands sit in a state buffer (after p, p_d, e: STATE_LAYOUT).
-Q_CMD = slice(54, 72)
+#: Where the joint commands sit in a state buffer.
+Q_CMD = STATE_SLICES["q_cmd"]
 
 #: (values (T, STATE_SIZE), e_zsum (T,), z_ref (T,), a gait's phase (T,) and roles (T, 6) or
 #: None, the commands step() returned (T, 18)).
@@ -212,10 +212,10 @@ def _vectorised(
     progress: Progress = _done,
 ) -> Replayed:
     n = len(inputs.q)
-    p_d = inputs.values[:-1, 18:36].reshape(-1, 6, 3)
+    p_d = inputs.values[:-1, STATE_SLICES["p_d"]].reshape(-1, 6, 3)
     # The measured feet and supporting directions of each tick are in its logged state.
-    p = inputs.values[1:, 0:18].reshape(-1, 6, 3)
-    s_d = inputs.values[1:, 72:84].reshape(-1, 6, 2)
+    p = inputs.values[1:, STATE_SLICES["p"]].reshape(-1, 6, 3)
+    s_d = inputs.values[1:, STATE_SLICES["s_d"]].reshape(-1, 6, 2)
     # In blocks that stay in the CPU caches: the elementwise passes are memory bound.
     args = (inputs.q[1:], p_d, inputs.z_ref[:-1], inputs.d_move[1:], p, s_d)
     since = inputs.tick[1:].astype(np.float64)  # samples since the reset at tick 0

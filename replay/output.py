@@ -27,7 +27,6 @@ _REPLACED = ("/controller/state", "/joint_commands", "/joint_commands/requested"
 def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path) -> Path:
     """Write ``result`` as a log at ``out``; returns the path."""
     src = inputs.log
-    scan = src._scan
     ctl = result.controller
     k = kinematics(inputs.model)
     raw = state_array(src)
@@ -58,7 +57,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
             (t_ns, joint_enc.encode(t_ns, q_cmd, None, None))
         )
     out = Path(out)
-    channels = list(scan.channels.values())
+    channels = src.channels()
     with LogWriter(out, topics=()) as writer:
         writer.copy_channels(channels)
         if "/events" not in writer.channels:
@@ -86,7 +85,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
                 "identical": json.dumps(result.report["identical"]),
             },
         )
-        for a in scan.attachments:
+        for a in src.attachments:
             writer.add_attachment(a.name, a.media_type, bytes(a.data), a.log_time)
         messages: list[tuple[int, int, str, bytes]] = []
         for order, ch in enumerate(channels):
@@ -94,10 +93,8 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
             if topic in replaced:
                 messages += [(t, order, topic, p) for t, p in replaced[topic]]
             else:
-                payloads = scan.payloads(ch)
-                messages += [
-                    (t, order, topic, bytes(p)) for t, p in zip(ch.times, payloads, strict=True)
-                ]
+                payloads = src.payloads(ch)
+                messages += [(t, order, topic, p) for t, p in zip(ch.times, payloads, strict=True)]
         first = inputs.log_time_ns[0] if len(inputs.log_time_ns) else 0
         note = f"replay ({result.mode}) of {result.report['source']} with {ctl.name}"
         messages.append((int(first), len(channels), "/events", event_payload(int(first), 20, note)))

@@ -36,11 +36,13 @@ import pandas as pd
 
 from asterisk_logs.controllers import REGISTRY, NotBuiltinError, make_controller
 from asterisk_logs.controllers.base import Controller
-from asterisk_logs.controllers.state import STATE_LAYOUT
+from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SLICES
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.log import schema
-from asterisk_logs.log.load import Log, _state_columns, open_log
+from asterisk_logs.log.columns import state_columns
+from asterisk_logs.log.errors import LogFormatError
+from asterisk_logs.log.load import Log, open_log
 from asterisk_logs.log.model import recorded_model
 from replay import modes
 from replay.errors import ReplayError
@@ -97,7 +99,7 @@ def load_inputs(path: str | Path) -> ReplayInputs:
     params = {p["name"]: float(p["value"]) for p in json.loads(meta.get("params", "[]"))}
     state = state_array(log)
     joints = log.frame("/joint_states")
-    times = np.asarray(log._channels["/controller/state"].times, dtype=np.int64)
+    times = log.times("/controller/state")
     js_times = joints.index.to_numpy()
     at = np.searchsorted(js_times, times)
     if np.any(at >= len(js_times)) or np.any(js_times[np.minimum(at, len(js_times) - 1)] != times):
@@ -130,16 +132,15 @@ def load_inputs(path: str | Path) -> ReplayInputs:
 
 def state_array(log: Log, topic: str = "/controller/state") -> np.ndarray:
     """The channel's messages as a structured array (this schema's layout or an older one)."""
-    ch = log._channels[topic]
-    if not ch.times:
+    if not len(log.times(topic)):
         raise ReplayError(f"{log.path} has no {topic} messages", "record it again")
-    layout = log.fixed_layout(ch)
-    if layout is None:
+    try:
+        return log.records(topic)
+    except LogFormatError as err:
         raise ReplayError(
             f"{log.path}: the {topic} messages are not the asterisk-logs layout",
             "replay reads logs written by asterisk record (schema 1.0 or 1.1)",
-        )
-    return np.frombuffer(log._scan.payload_bytes(ch), dtype=layout.dtype)
+        ) from err
 
 
 def build_controller(
@@ -235,18 +236,14 @@ def state_frame(
 ) -> pd.DataFrame:
     """Controller-state buffers as the loader's /controller/state DataFrame."""
     arr = np.zeros(len(values), dtype=schema.CONTROLLER_STATE.dtype)
-    start = 0
-    for name, shape in STATE_LAYOUT:
-        size = int(np.prod(shape))
-        arr["e_norm" if name == "E" else name] = values[:, start : start + size].reshape(
-            arr["e_norm" if name == "E" else name].shape
-        )
-        start += size
+    for name, _ in STATE_LAYOUT:
+        column = "e_norm" if name == "E" else name
+        arr[column] = values[:, STATE_SLICES[name]].reshape(arr[column].shape)
     arr["tick"] = inputs.tick
     arr["d_move"] = inputs.d_move
     arr["e_zsum"] = e_zsum
     arr["z_ref"] = z_ref
-    columns = _state_columns(arr)
+    columns = state_columns(arr)
     times = inputs.log_time_ns
     frame = pd.DataFrame(columns, index=pd.Index(times, name="log_time_ns"))
     frame.insert(0, "time_s", (times - inputs.log.start_ns) * 1e-9)
@@ -269,13 +266,10 @@ def compare(
     """
     check_tolerance(tolerance)
     signals: dict[str, Any] = {}
-    start = 0
     ticks = inputs.tick
     for name, shape in STATE_LAYOUT:
-        size = int(np.prod(shape))
-        new = values[:, start : start + size]
-        old = inputs.values[:, start : start + size]
-        start += size
+        new = values[:, STATE_SLICES[name]]
+        old = inputs.values[:, STATE_SLICES[name]]
         signals[name] = _delta(
             new.reshape(len(new), 6, -1) if shape[0] == 6 else new,
             old.reshape(len(old), 6, -1) if shape[0] == 6 else old,

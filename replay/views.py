@@ -93,7 +93,7 @@ def _frame(
     key = (id(log), topic)
     frame = _CACHE.get(key)
     if frame is None:
-        ch = log._channels.get(topic)
+        ch = log.channel_data(topic) if topic in log.topics else None
         ours = ch is not None and ch.schema is not None and ch.schema.name in FIXED_SCHEMAS
         if ours and ch is not None and ch.times and log.fixed_layout(ch) is None:
             raise LogFormatError(

@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from asterisk_logs.cli.common import check_output  # noqa: PLC0415
     from asterisk_logs.cli.progress import Progress, wanted  # noqa: PLC0415
     from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
+    from asterisk_logs.controllers.state import STATE_SLICES  # noqa: PLC0415
     from asterisk_logs.errors import ParameterError  # noqa: PLC0415
     from asterisk_logs.geometry import default_model  # noqa: PLC0415
     from asterisk_logs.log.load import open_log  # noqa: PLC0415
@@ -82,11 +83,12 @@ def run(args: argparse.Namespace) -> int:
     result = replay(original, overrides=overrides)
     write_replay_log(load_inputs(original), result, replayed)
     sig = result.report["signals"]
+    peak = result.values[:, STATE_SLICES["E"]].max() * 1e3
     print(
         f"2. replayed it with {args.set} into {replayed}: identical = "
         f"{result.report['identical']}; p_d differs by up to {sig['p_d']['max_abs'] * 1e3:.2f} mm "
         f"from tick {sig['p_d']['first_divergence_tick']}, peak E "
-        f"{result.values[:, 84:90].max() * 1e3:.1f} mm vs {rec_peak(original):.1f} mm logged"
+        f"{peak:.1f} mm vs {rec_peak(original):.1f} mm logged"
     )
     recording, bp = build_recording([original, replayed], [open_log(original), open_log(replayed)])
     recording.save(rrd, default_blueprint=bp)

@@ -13,7 +13,7 @@ import numpy as np
 
 from asterisk_logs.kinematics import BoolArray, FloatArray
 
-__all__ = ["STATE_LAYOUT", "STATE_SIZE", "ControllerState"]
+__all__ = ["STATE_LAYOUT", "STATE_SIZE", "STATE_SLICES", "ControllerState"]
 
 #: (name, shape) of the per-leg arrays in :attr:`ControllerState.values`, in buffer order.
 STATE_LAYOUT: tuple[tuple[str, tuple[int, ...]], ...] = (
@@ -44,6 +44,8 @@ def _offsets() -> dict[str, tuple[int, int, tuple[int, ...]]]:
 _AT = _offsets()
 #: Number of float64 values in :attr:`ControllerState.values`.
 STATE_SIZE = max(stop for _, stop, _ in _AT.values())
+#: Where each field of :data:`STATE_LAYOUT` sits in a buffer: ``values[STATE_SLICES["q_cmd"]]``.
+STATE_SLICES: dict[str, slice] = {name: slice(a, b) for name, (a, b, _) in _AT.items()}
 
 
 def _view(values: FloatArray, name: str) -> FloatArray:

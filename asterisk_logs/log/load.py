@@ -16,18 +16,17 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
-from mcap.records import Channel
+from mcap.records import Attachment, Channel
 
-from asterisk_logs.geometry import N_JOINTS, N_LEGS
 from asterisk_logs.log import schema
 from asterisk_logs.log.cdr import FixedLayout
+from asterisk_logs.log.columns import FAST, FIXED_SCHEMAS
 from asterisk_logs.log.errors import LogDamageError, LogFormatError, MissingAttachmentError
 from asterisk_logs.log.metadata import check_metadata, parse_json, recovery_marks
 from asterisk_logs.log.scan import ChannelData, Scan, scan
@@ -41,107 +40,9 @@ __all__ = [
     "open_log",
 ]
 
-_LEGS = [f"leg{i}" for i in range(N_LEGS)]
-
 
 class LogDamageWarning(UserWarning):
     """A log was damaged or truncated; the message says what was lost."""
-
-
-def _per_leg(name: str, values: npt.NDArray[Any], axes: str = "") -> dict[str, Any]:
-    """Columns of a (n, 6*len(axes)) or (n, 6) array: ``name_x/leg0`` ... or ``name/leg0``."""
-    out: dict[str, Any] = {}
-    if not axes:
-        for i, leg in enumerate(_LEGS):
-            out[f"{name}/{leg}"] = values[:, i]
-        return out
-    k = len(axes)
-    for i, leg in enumerate(_LEGS):
-        for j, axis in enumerate(axes):
-            out[f"{name}_{axis}/{leg}"] = values[:, k * i + j]
-    return out
-
-
-def _joint_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for field in ("position", "velocity", "effort"):
-        values = arr[field]
-        for j, name in enumerate(schema.JOINT_NAMES):
-            out[f"{field}/{name}"] = values[:, j]
-    return out
-
-
-def _state_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
-    out: dict[str, Any] = {"tick": arr["tick"].astype(np.int64), "phase": arr["phase"]}
-    out["held"] = arr["held"]
-    for name in ("p", "p_d", "e"):
-        out |= _per_leg(name, arr[name], "xyz")
-    q = arr["q_cmd"]
-    for i, leg in enumerate(_LEGS):
-        for k in range(N_JOINTS):
-            out[f"q_cmd/{leg}/j{k + 1}"] = q[:, N_JOINTS * i + k]
-    out |= _per_leg("s_d", arr["s_d"], "xz")
-    for name in ("e_norm", "s_x", "s_z", "f_m"):
-        out |= _per_leg(name, arr[name])
-    out |= {f"reachable/{leg}": arr["reachable"][:, i] != 0 for i, leg in enumerate(_LEGS)}
-    p_ave = arr["p_ave"]
-    for g, group in enumerate(("upper", "lower")):
-        out[f"p_ave_x/{group}"] = p_ave[:, 2 * g]
-        out[f"p_ave_z/{group}"] = p_ave[:, 2 * g + 1]
-    for name in ("f_x1", "f_x2", "e_zsum", "d_move", "z_ref"):
-        out[name] = arr[name]
-    if "role" in (arr.dtype.names or ()):  # schema 1.1
-        out |= _per_leg("role", arr["role"])
-    return out
-
-
-def _contact_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
-    out = _per_leg("force", arr["force"], "xyz")
-    out |= _per_leg("rung", arr["rung"])
-    for j, axis in enumerate("xyz"):
-        out[f"body_{axis}"] = arr["body_position"][:, j]
-    for j, axis in enumerate("wxyz"):
-        out[f"body_q{axis}"] = arr["body_orientation"][:, j]
-    return out
-
-
-def _tf_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, (_, child) in enumerate(schema.robot_frames()):
-        t = arr[f"t{k}_translation"]
-        r = arr[f"t{k}_rotation"]
-        for j, axis in enumerate("xyz"):
-            out[f"{child}/{axis}"] = t[:, j]
-        for j, axis in enumerate("xyzw"):
-            out[f"{child}/q{axis}"] = r[:, j]
-    return out
-
-
-def _bus_columns(arr: npt.NDArray[np.void]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for field in ("latency_us", "timeouts", "corrupt", "error_bits"):
-        for j, name in enumerate(schema.JOINT_NAMES):
-            out[f"{field}/{name}"] = arr[field][:, j]
-    out["cycle_period_s"] = arr["cycle_period_s"]
-    out["overruns"] = arr["overruns"]
-    return out
-
-
-#: Schema name -> (fixed layout, columns of its structured array) for our channels.
-_Columns = Callable[[npt.NDArray[np.void]], dict[str, Any]]
-#: Schema name -> the fixed layouts its messages may have (newest first) and their columns.
-_FAST: dict[str, tuple[tuple[FixedLayout, ...], _Columns]] = {
-    "sensor_msgs/msg/JointState": ((schema.joint_state_layout(),), _joint_columns),
-    "asterisk_msgs/msg/ControllerState": (
-        (schema.CONTROLLER_STATE, schema.CONTROLLER_STATE_1_0),
-        _state_columns,
-    ),
-    "asterisk_msgs/msg/ContactForces": ((schema.CONTACT_FORCES,), _contact_columns),
-    "tf2_msgs/msg/TFMessage": ((schema.tf_layout(schema.robot_frames()),), _tf_columns),
-    "asterisk_msgs/msg/BusStats": ((schema.BUS_STATS,), _bus_columns),
-}
-#: Schemas read through a fixed layout: a message of another shape is not an asterisk-logs one.
-FIXED_SCHEMAS = frozenset(_FAST)
 
 
 def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
@@ -257,6 +158,37 @@ class Log:
             f"choose one of {', '.join(map(repr, self.topics)) or '(none)'}",
         )
 
+    def times(self, name: str) -> npt.NDArray[np.int64]:
+        """Log times [ns] of a channel's messages, in file order."""
+        return np.asarray(self.channel_data(name).times, dtype=np.int64)
+
+    def payloads(self, channel: str | ChannelData) -> list[bytes]:
+        """The raw payloads of a channel's messages (by name, or one of :meth:`channels`), in
+        file order."""
+        ch = self.channel_data(channel) if isinstance(channel, str) else channel
+        return [bytes(p) for p in self._scan.payloads(ch)]
+
+    def records(self, name: str) -> npt.NDArray[np.void]:
+        """A fixed-layout channel's messages as one structured array (fields of its layout,
+        :mod:`asterisk_logs.log.schema`); :class:`LogFormatError` for another channel."""
+        ch = self.channel_data(name)
+        layout = self.fixed_layout(ch)
+        if layout is None:
+            raise LogFormatError(
+                f"{self.path}: the {name} messages are not of a fixed asterisk-logs layout",
+                "read it with frame(), which decodes any ROS 2 message",
+            )
+        return np.frombuffer(self._scan.payload_bytes(ch), dtype=layout.dtype)
+
+    def channels(self) -> list[ChannelData]:
+        """Every channel with its messages, in channel order (to copy them into a new log)."""
+        return list(self._scan.channels.values())
+
+    @property
+    def attachments(self) -> list[Attachment]:
+        """The attachments whose CRC holds, in file order."""
+        return list(self._scan.attachments)
+
     @property
     def duration_s(self) -> float:
         """Time from the first to the last message [s]."""
@@ -345,7 +277,7 @@ class Log:
 
     def _decode(self, ch: ChannelData, index: npt.NDArray[np.int64] | None) -> dict[str, Any]:
         name = ch.schema.name if ch.schema else ""
-        fast = _FAST.get(name)
+        fast = FAST.get(name)
         layout = self.fixed_layout(ch)
         if fast is not None and layout is not None:
             columns = fast[1]
@@ -357,7 +289,7 @@ class Log:
 
     def fixed_layout(self, ch: ChannelData) -> FixedLayout | None:
         """The fixed layout (of this or an older schema) every message of ``ch`` has, or None."""
-        fast = _FAST.get(ch.schema.name if ch.schema else "")
+        fast = FAST.get(ch.schema.name if ch.schema else "")
         if fast is None or not ch.times:
             return None
         first = self._scan.payloads(ch, np.array([0]))[0]

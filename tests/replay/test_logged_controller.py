@@ -5,7 +5,6 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from asterisk_logs.cli import main
@@ -39,9 +38,8 @@ def with_controller_ref(src: Path, out: Path, ref: str) -> Path:
             w.add_metadata(name, {**data, "ref": ref} if name == "controller" else data)
         w.add_attachment("geometry.toml", "application/toml", log.attachment("geometry.toml"), 0)
         for topic in log.topics:
-            ch = log._channels[topic]
-            payloads = log._scan.payloads(ch, np.arange(len(ch.times)))
-            for t, payload in zip(ch.times, payloads, strict=True):
+            payloads = log.payloads(topic)
+            for t, payload in zip(log.times(topic), payloads, strict=True):
                 w.write(topic, int(t), bytes(payload))
     return out
 

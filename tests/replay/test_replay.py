@@ -235,9 +235,8 @@ def _as_schema_1_0(src: Path, out: Path, cut: int = 6) -> Path:
             w.add_metadata(name, {**data, "version": "1.0"} if name == "schema" else data)
         w.add_attachment("geometry.toml", "application/toml", log.attachment("geometry.toml"), 0)
         for topic in log.topics:
-            ch = log._channels[topic]
-            payloads = log._scan.payloads(ch, np.arange(len(ch.times)))
-            for t, payload in zip(ch.times, payloads, strict=True):
+            payloads = log.payloads(topic)
+            for t, payload in zip(log.times(topic), payloads, strict=True):
                 data = bytes(payload)
                 w.write(topic, int(t), data[:v10] if topic == "/controller/state" else data)
     return out

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from asterisk_logs.cli import main
+from asterisk_logs.controllers.state import STATE_SLICES
 from asterisk_logs.errors import ControllerError
 from asterisk_logs.log import schema
 from asterisk_logs.log.load import open_log
@@ -137,7 +138,7 @@ def test_the_builtin_controllers_returned_commands_are_the_logged_ones(
 ) -> None:
     inputs = load_inputs(lift_log.path)
     assert inputs.q_requested is not None
-    np.testing.assert_array_equal(inputs.q_requested, inputs.values[:, 54:72])
+    np.testing.assert_array_equal(inputs.q_requested, inputs.values[:, STATE_SLICES["q_cmd"]])
     r = replay(lift_log.path)
     assert r.report["signals"]["q_cmd_returned"]["max_abs"] == 0.0 and r.report["identical"]
 
@@ -153,9 +154,8 @@ def _with_nan_joint(src: Path, out: Path, message: int) -> Path:
             w.add_metadata(name, data)
         w.add_attachment("geometry.toml", "application/toml", log.attachment("geometry.toml"), 0)
         for topic in log.topics:
-            ch = log._channels[topic]
-            payloads = log._scan.payloads(ch, np.arange(len(ch.times)))
-            for i, (t, payload) in enumerate(zip(ch.times, payloads, strict=True)):
+            payloads = log.payloads(topic)
+            for i, (t, payload) in enumerate(zip(log.times(topic), payloads, strict=True)):
                 data = bytearray(bytes(payload))
                 if topic == "/joint_states" and i == message:
                     struct.pack_into("<d", data, position + 8 * 4, float("nan"))

@@ -5,7 +5,6 @@ from __future__ import annotations
 import random
 from pathlib import Path
 
-import numpy as np
 import pytest
 from mcap.writer import Writer
 
@@ -25,12 +24,12 @@ def craft(
 ) -> Path:
     """A copy of the log at ``src`` written with the mcap library: a second /joint_states
     channel, no geometry.toml, messages in random order, or a repeated timestamp."""
-    scan = open_log(src)._scan
+    log = open_log(src)
     msgs: list[tuple[list[int], int, bytes]] = []
     with open(out, "wb") as f:
         w = Writer(f)
         w.start(profile="ros2", library="test")
-        for ch in scan.channels.values():
+        for ch in log.channels():
             sch = ch.schema
             assert sch is not None
             sid = w.register_schema(sch.name, sch.encoding, sch.data)
@@ -38,14 +37,14 @@ def craft(
             ids = [w.register_channel(topic, ch.channel.message_encoding, sid)]
             if dup_topic and topic == "/joint_states":
                 ids.append(w.register_channel(topic, ch.channel.message_encoding, sid))
-            payloads = [bytes(p) for p in scan.payloads(ch, np.arange(len(ch.times)))]
+            payloads = log.payloads(ch)
             times = [int(t) for t in ch.times]
             if dup_times and len(times) > 2:
                 times[2] = times[1]
             msgs += [(ids, t, p) for t, p in zip(times, payloads, strict=True)]
-        for name, data in open_log(src).metadata.items():
+        for name, data in log.metadata.items():
             w.add_metadata(name, data)
-        for a in scan.attachments:
+        for a in log.attachments:
             if geometry or a.name != "geometry.toml":
                 w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, bytes(a.data))
         if shuffle:
