@@ -285,6 +285,25 @@ def test_support_switch_times_and_the_1_3_5_span() -> None:
     assert rows["proposed.only_1_3_5"].value == 0.0
 
 
+@pytest.mark.parametrize(("proposed_mm", "passes"), [(18.0, True), (25.5, True), (17.0, False)])
+def test_ratio_rows_use_the_interval_of_both_readings(proposed_mm: float, passes: bool) -> None:
+    """Previous peak e_z 37.5 mm, E 45 mm: 18/37.5 = 0.48 and 25.5/37.5 = 0.68 lie inside
+    17.5/37.5..22.5/32.5 (0.47-0.69), 17/37.5 = 0.45 outside."""
+    E = np.zeros((400, 6))
+    E[300, 3] = proposed_mm * 1e-3
+    e = np.zeros((400, 6, 3))
+    e[300, 3, 2] = -0.0375
+    e[300, 0, 2] = 0.050  # leg 0 does not support in IV-E: not in its peak e_z
+    E_prev = np.zeros((400, 6))
+    E_prev[300, 3] = 0.045
+    prev = _trace(E=E_prev, e=e, method="previous")
+    rows = {r.key: r for r in paper_report(_trace(E=E), prev).rows}
+    assert rows["previous.peak_ez"].value == pytest.approx(37.5)
+    assert rows["previous.peak_ez"].passed is True
+    assert rows["ratio_peak_ez"].value == pytest.approx(proposed_mm / 37.5)
+    assert rows["ratio_peak_ez"].passed is passes
+
+
 def test_premise_holds_for_one_stiffness_and_fails_for_two() -> None:
     rng = np.random.default_rng(1)
     E = rng.uniform(0.002, 0.02, (400, 6))
