@@ -2,8 +2,9 @@
 
 The same loop drives the simulation and the real robot. Per tick: read, step the controller with
 the scenario's d_move, write the commands, tell the observers, wait for the next period. An
-observer (recorder, summary, fall detector) may end the run by returning a reason; a controller
-with a ``stop_reason`` (the climbing gait) ends it by setting one ("done": finished).
+observer (recorder, summary, fall detector) may end the run by returning a reason; a
+:class:`~asterisk_logs.controllers.capabilities.GaitController` (the climbing gait) ends it by
+setting its ``stop_reason`` ("done": finished).
 
 A reading with stale joints (a failed servo read) is not given to the controller: the last
 commands are held for that tick and its d_move is not applied (observers see ``held=True``).
@@ -24,6 +25,7 @@ import numpy as np
 
 from asterisk_logs.backend import Backend, Reading
 from asterisk_logs.controllers.base import Controller, ControllerState
+from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SIZE
 from asterisk_logs.errors import AsteriskError, ControllerError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS
@@ -167,6 +169,7 @@ def run(
 ) -> RunOutcome:
     """Run ``scenario`` on ``backend`` with ``controller`` (module docstring)."""
     t0 = time.perf_counter()
+    gait = gait_of(controller)
     reading = backend.read()
     controller.reset(reading.q)
     q_cmd = np.array(reading.q)
@@ -189,7 +192,7 @@ def run(
             if reason is not None:
                 return RunOutcome(ticks, reason, tick, time.perf_counter() - t0, held_ticks)
         # A gait ends the run itself: "done", or the fault that stopped it.
-        ended = getattr(controller, "stop_reason", None)
+        ended = gait.stop_reason if gait is not None else None
         if ended is not None:
             reason = None if ended == "done" else str(ended)
             return RunOutcome(

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 from asterisk_logs import __version__
 from asterisk_logs.backend import Backend
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import kinematics
 from asterisk_logs.log import schema
@@ -100,9 +101,9 @@ class LogObserver:
         if phase != self._phase:
             self._phase = phase
             self.note(t, INFO, f"phase {self.scenario.phases[phase]} at tick {event.tick}")
-        drain = getattr(self.controller, "drain_events", None)
-        if drain is not None:
-            for text in drain():
+        gait = gait_of(self.controller)
+        if gait is not None:
+            for text in gait.drain_events():
                 self.note(t, WARN if "fault" in text else INFO, text)
         w.write("/joint_states", t, self._joints.encode(t, r.q, r.dq, r.effort))
         w.write("/joint_commands", t, self._joints.encode(t, self.backend.last_sent, None, None))
@@ -151,12 +152,12 @@ def run_metadata(
             "params": json.dumps(p.describe()),
         },
     }
-    gait = getattr(controller, "gait", None)
+    gait = gait_of(controller)
     if gait is not None:  # the climbing gait: its parameters, roles; no d_move schedule
         out["gait"] = {
             "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
-            "params": json.dumps(gait.describe()),
-            "roles": json.dumps(list(getattr(controller, "roles", ()))),
+            "params": json.dumps(gait.gait.describe()),
+            "roles": json.dumps(list(gait.roles)),
         }
         out["run"]["d_move_m"] = "[]"
     return out
@@ -305,10 +306,10 @@ def record_sim(
             "messages": writer.messages,
             "fell": reason.startswith("fell"),
         }
-        climbed = getattr(controller, "rungs_climbed", None)
-        if climbed is not None:  # a climb: how far it got, and why it stopped
-            summary["rungs_climbed"] = int(climbed)
-            summary["gait_stop"] = getattr(controller, "stop_reason", None)
+        gait = gait_of(controller)
+        if gait is not None:  # a climb: how far it got, and why it stopped
+            summary["rungs_climbed"] = int(gait.rungs_climbed)
+            summary["gait_stop"] = gait.stop_reason
         if perturbation is not None:
             summary["perturbation"] = perturbation.to_dict()
         messages = writer.messages

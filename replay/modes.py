@@ -13,11 +13,12 @@ from __future__ import annotations
 import array
 import gc
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeGuard
 
 import numpy as np
 
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.capabilities import gait_of, restorable
 from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import STATE_SIZE, STATE_SLICES, ControllerState
 from asterisk_logs.errors import AsteriskError, ControllerError
@@ -44,7 +45,7 @@ Replayed = tuple[
 Progress = Callable[[int], None]
 
 
-def own_step(ctl: Controller) -> bool:
+def own_step(ctl: Controller) -> TypeGuard[FootSpaceController]:
     """Whether ``ctl`` runs the built-in step (neither ``step`` nor ``advance`` overridden), so
     that its float and vectorised paths compute what its ``step()`` would."""
     if not isinstance(ctl, FootSpaceController):
@@ -68,7 +69,7 @@ def check_measurements(inputs: ReplayInputs) -> None:
     )
 
 
-def _raised(ctl: Controller, err: Exception, where: str) -> ControllerError:
+def _raised(ctl: Controller | FootSpaceController, err: Exception, where: str) -> ControllerError:
     first = next(iter(str(err).splitlines()), "")
     return ControllerError(
         f"controller {type(ctl).__qualname__} ({ctl.name}) raised {type(err).__name__} "
@@ -92,9 +93,9 @@ def _stepped(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) 
     e_zsum = np.empty(n)
     z_ref = np.empty(n)
     commands = np.empty((n, 18))
-    gait = getattr(ctl, "gait", None) is not None
-    phase = np.zeros(n, dtype=np.uint8) if gait else None
-    role = np.zeros((n, 6), dtype=np.uint8) if gait else None
+    gait = gait_of(ctl)
+    phase = np.zeros(n, dtype=np.uint8) if gait is not None else None
+    role = np.zeros((n, 6), dtype=np.uint8) if gait is not None else None
     for t in range(n):
         if t % PROGRESS_EVERY == 0:
             progress(t)
@@ -104,7 +105,7 @@ def _stepped(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) 
         if phase is not None and role is not None and st.phase is not None and st.role:
             phase[t] = st.phase
             role[t] = st.role
-        ended = getattr(ctl, "stop_reason", None)
+        ended = gait.stop_reason if gait is not None else None
         if ended is not None and t + 1 < n:
             raise ReplayError(
                 f"the gait ended at tick {t} ({ended}), the log goes on to {n - 1}",
@@ -122,7 +123,7 @@ def free(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) -> R
     ctl.reset(inputs.q[0])
     if not own_step(ctl):
         return _stepped(inputs, ctl, progress)
-    advance = ctl.advance  # type: ignore[attr-defined]
+    advance = ctl.advance
     # The step's own float path, the angles flattened once, the results gathered in one buffer.
     flat = array.array("d")
     sums: list[float] = []
@@ -160,7 +161,7 @@ def free(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) -> R
 def forced(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) -> Replayed:
     """Forced replay (see :mod:`replay.replay`): vectorised for a built-in step, else the
     controller restored from each logged record and its own ``step()`` run."""
-    if getattr(ctl, "gait", None) is not None:
+    if gait_of(ctl) is not None:
         raise ReplayError(
             f"{inputs.log.path} is a climb: forced replay restores a controller from each "
             "logged record, and the gait's memory (swing paths, tries) is not in it",
@@ -180,9 +181,16 @@ def forced(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) ->
             None,
             q_cmd0.reshape(1, 18),
         )
-    vectorised = getattr(ctl, "forced", None) if own_step(ctl) else None
-    if vectorised is not None:
-        return _vectorised(inputs, ctl, vectorised, first, progress)
+    if own_step(ctl):
+        return _vectorised(inputs, ctl, first, progress)
+    back = restorable(ctl)
+    if back is None:
+        raise ReplayError(
+            f"controller {type(ctl).__qualname__} ({ctl.name}) has no restore(state)",
+            "forced replay restores the controller from each logged record: give it a "
+            "restore method (asterisk_logs.controllers.capabilities.Restorable), or replay "
+            "with --mode free",
+        )
     # A controller without a vectorised path, or with its own step(): restore and step.
     values = np.empty((n, STATE_SIZE))
     e_zsum = np.empty(n)
@@ -196,7 +204,7 @@ def forced(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) ->
         if isinstance(ctl, FootSpaceController):  # it remembers its start (tick 0)
             ctl.restore(_state(inputs, t - 1), start=first)
         else:  # a user's Controller need not
-            ctl.restore(_state(inputs, t - 1))
+            back.restore(_state(inputs, t - 1))
         q_cmd, st = step_checked(ctl, int(inputs.tick[t]), inputs.q[t], float(inputs.d_move[t]))
         values[t], e_zsum[t], z_ref[t] = st.values, st.e_zsum, st.z_ref
         commands[t] = q_cmd.ravel()
@@ -206,8 +214,7 @@ def forced(inputs: ReplayInputs, ctl: Controller, progress: Progress = _done) ->
 
 def _vectorised(
     inputs: ReplayInputs,
-    ctl: Controller,
-    vectorised: object,
+    ctl: FootSpaceController,
     first: ControllerState,
     progress: Progress = _done,
 ) -> Replayed:
@@ -226,8 +233,14 @@ def _vectorised(
         progress(i)
         block = slice(i, i + FORCED_BLOCK)
         try:
-            vectorised(  # type: ignore[operator]
-                *(a[block] for a in args),
+            q, p_d_prev, z_ref_prev, d_move, p_now, s_d_now = (a[block] for a in args)
+            ctl.forced(
+                q,
+                p_d_prev,
+                z_ref_prev,
+                d_move,
+                p_now,
+                s_d_now,
                 out=full[1 + i : 1 + i + FORCED_BLOCK],
                 since_reset=since[block],
             )

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.kinematics import kinematics
 from asterisk_logs.log.encode import JointStateEncoder, StateEncoder, event_payload
@@ -40,8 +41,8 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
         state = ControllerState(
             tick=int(inputs.tick[t]),
             values=np.array(result.values[t]),
-            f_x1=float(getattr(ctl, "f_x1", 0.0)),
-            f_x2=float(getattr(ctl, "f_x2", 0.0)),
+            f_x1=float(ctl.f_x1) if isinstance(ctl, FootSpaceController) else 0.0,
+            f_x2=float(ctl.f_x2) if isinstance(ctl, FootSpaceController) else 0.0,
             e_zsum=float(result.e_zsum[t]),
             d_move=float(inputs.d_move[t]),
             z_ref=float(result.z_ref[t]),

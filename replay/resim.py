@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.loop import Observer
 from asterisk_logs.scenarios import Scenario, climb
 from recorder.record import RecordResult, record_sim
@@ -87,8 +88,8 @@ def resimulate(
             "use --mode free or forced for hardware logs",
         )
     if run.get("scenario") == "climb":  # the gait around the new controller, climbing again
-        gait = getattr(controller, "gait", None)
-        rungs = int(gait.rungs) if gait is not None else int(run.get("rungs", "3"))
+        gait = gait_of(controller)
+        rungs = int(gait.gait.rungs) if gait is not None else int(run.get("rungs", "3"))
         scenario = climb(rungs)
     else:
         schedule = tuple(float(v) for v in json.loads(run["d_move_m"]))

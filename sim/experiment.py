@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import BoolArray, FloatArray, IntArray, kinematics
@@ -274,8 +275,8 @@ def _climb_summary(
     """For the climbing gait: rungs climbed, and every hook seated on its rung at each lift's
     start after the legs were moved (simulator truth: the hook touches the rung it should, and
     holds it in its U, :func:`in_u`)."""
-    climbed = getattr(controller, "rungs_climbed", None)
-    if climbed is None:
+    gait = gait_of(controller)
+    if gait is None:
         return {}
     upper = [leg in UPPER_LEGS for leg in range(N_LEGS)]
     checks = []
@@ -290,10 +291,10 @@ def _climb_summary(
             checks.append({"tick": t, "expected": expected, "touching": found, "in_u": inside})
     right = all(c["expected"] == c["touching"] and all(c["in_u"]) for c in checks)
     return {
-        "rungs_climbed": int(climbed),
+        "rungs_climbed": int(gait.rungs_climbed),
         "hooks_seated_right": right if checks else None,
         "hook_checks": checks,
-        "gait_stop": getattr(controller, "stop_reason", None),
+        "gait_stop": gait.stop_reason,
     }
 
 

@@ -45,6 +45,21 @@ def _messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
     return out
 
 
+def _content_of(metadata: dict[str, dict[str, str]]) -> dict[str, Any]:
+    """Metadata as content: without the recording's moment, the parameters by name and each
+    without its ``source`` text (documentation, not behaviour)."""
+    out: dict[str, Any] = {}
+    for name, record in metadata.items():
+        content: dict[str, Any] = {k: v for k, v in record.items() if k not in _MOMENT}
+        if name in ("controller", "gait") and "params" in content:
+            content["params"] = {
+                p["name"]: {k: v for k, v in p.items() if k != "source"}
+                for p in json.loads(content["params"])
+            }
+        out[name] = content
+    return out
+
+
 def _record(name: str, out: Path) -> dict[str, Any]:
     code, result = run_json([*RUNS[name], "--out", str(out)])
     result.pop("out")
@@ -67,10 +82,17 @@ def test_recording_again_writes_the_same_log(name: str, tmp_path: Path) -> None:
     result = _record(name, out)
     golden = json.loads((DATA / f"{name}.json").read_text())
     new, old = open_log(out), open_log(DATA / name)
-    meta_new, meta_old = dict(new.metadata), dict(old.metadata)
-    for meta in (meta_new, meta_old):
-        meta["run"] = {k: v for k, v in meta["run"].items() if k not in _MOMENT}
-    assert meta_new == meta_old
+    meta_new, meta_old = _content_of(new.metadata), _content_of(old.metadata)
+    # Records and parameters may be added (the golden messages hold their values to the old
+    # behaviour); what the golden log has is written the same.
+    for record, content in meta_old.items():
+        assert record in meta_new, record
+        for key, value in content.items():
+            if key == "params":
+                for param, described in value.items():
+                    assert meta_new[record]["params"].get(param) == described, (record, param)
+            else:
+                assert meta_new[record].get(key) == value, (record, key)
     assert new.topics == old.topics
     if same_kernel():
         assert result == golden

@@ -11,6 +11,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
+from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.loop import TickEvent
 
 __all__ = ["Progress", "counter", "wanted"]
@@ -46,7 +47,8 @@ class Progress:
     def __call__(self, event: TickEvent) -> None:
         self.bar.update(1)
         if self._climb:
-            climbed = int(getattr(self._controller, "rungs_climbed", 0))
+            gait = gait_of(self._controller)
+            climbed = 0 if gait is None else gait.rungs_climbed
             if climbed != self._climbed:
                 self._climbed = climbed
                 self.bar.set_postfix_str(f"{climbed} of {self._rungs} rungs", refresh=False)

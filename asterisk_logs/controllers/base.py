@@ -131,7 +131,10 @@ def parse_overrides(items: list[str]) -> dict[str, str]:
 
 @runtime_checkable
 class Controller(Protocol):
-    """What every controller offers: used unchanged live, in simulation and in replay."""
+    """What every controller offers: used unchanged live, in simulation and in replay.
+
+    What some offer besides (``restore`` for forced replay, a gait's own program) is declared
+    in :mod:`asterisk_logs.controllers.capabilities`."""
 
     name: str
     model: RobotModel
@@ -152,8 +155,4 @@ class Controller(Protocol):
     @property
     def state(self) -> ControllerState:
         """The record of the last step."""
-        ...
-
-    def restore(self, state: ControllerState) -> None:
-        """Continue as if ``state`` had been the last step (forced replay)."""
         ...

@@ -91,7 +91,7 @@ def resolve(reference: str, *, builtin_only: bool = False) -> type[Any]:
     cls = getattr(module, cls_name, None)
     if not isinstance(cls, type):
         raise RegistryError(f"{target} has no class {cls_name!r}", "check the class name")
-    missing = [m for m in ("step", "reset", "restore", "state", "params") if not hasattr(cls, m)]
+    missing = [m for m in ("step", "reset", "state", "params") if not hasattr(cls, m)]
     if missing:
         raise RegistryError(
             f"{reference} is not a controller (missing {', '.join(missing)})",

@@ -1,0 +1,38 @@
+"""The declared controller capabilities: every built-in controller and the gait around each one
+is what it declares, and nothing else."""
+
+from __future__ import annotations
+
+import pytest
+
+from asterisk_logs.controllers import REGISTRY, make_controller
+from asterisk_logs.controllers.capabilities import (
+    GaitController,
+    Restorable,
+    gait_of,
+    restorable,
+)
+from asterisk_logs.controllers.footspace import FootSpaceController
+from asterisk_logs.gait.climb import ClimbGait
+from asterisk_logs.geometry import RobotModel
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_a_plain_controller_is_restorable_and_no_gait(name: str, model: RobotModel) -> None:
+    ctl = make_controller(name, model)
+    assert isinstance(ctl, Restorable)
+    assert restorable(ctl) is ctl
+    assert gait_of(ctl) is None
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_the_gait_around_each_controller_is_a_gait_and_not_restored(
+    name: str, model: RobotModel
+) -> None:
+    inner = make_controller(name, model)
+    assert isinstance(inner, FootSpaceController)
+    gait = ClimbGait(inner)
+    assert isinstance(gait, GaitController)
+    assert gait_of(gait) is gait
+    assert gait.stop_reason is None and gait.rungs_climbed == 0
+    assert restorable(gait) is None  # its memory is more than one logged record
