@@ -102,14 +102,16 @@ def _premise(report: PaperReport) -> list[str]:
     return [markdown_table(_legs_header(), rows), ""] if rows else ["(needs simulator truth)", ""]
 
 
-def markdown(report: PaperReport, figures: Mapping[str, str] | None = None) -> str:
-    """The whole report; ``figures``: method -> image path to link (relative to the file)."""
+def markdown(report: PaperReport, figures: Mapping[str, str] | None = None, level: int = 1) -> str:
+    """The whole report; ``figures``: method -> image path to link (relative to the file);
+    ``level``: the depth of its title (2: a section of another document)."""
     d = report.to_dict()
+    h1, h2 = "#" * level, "#" * (level + 1)
     sources = ", ".join(
         f"{m}: {tr.source} ({tr.servo} servos, {tr.ticks} ticks)" for m, tr in report.traces.items()
     )
     out = [
-        "# The paper's experiment (IV-D, IV-E) reproduced",
+        f"{h1} The paper's experiment (IV-D, IV-E) reproduced",
         "",
         f"Runs: {sources}.",
         "",
@@ -117,17 +119,17 @@ def markdown(report: PaperReport, figures: Mapping[str, str] | None = None) -> s
         "",
         rows_table(report.rows),
         "",
-        "## Tolerances",
+        f"{h2} Tolerances",
         "",
         *(f"- {name}: {text}" for name, text in d["tolerances"].items()),
         "",
-        "## Contact kept (IV-C)",
+        f"{h2} Contact kept (IV-C)",
         "",
         "Each hook from simulator truth: touching a rung, and how hard while its leg does not "
         "support (s_z = 0).",
         "",
         *_contact(report),
-        "## The position error as a force signal",
+        f"{h2} The position error as a force signal",
         "",
         "The force proxy of `asterisk sim` (`force_proxy`, docs/simulation.md): the servo "
         "torque law on the joint errors through the leg Jacobian against the true hook force, "

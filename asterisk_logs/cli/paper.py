@@ -56,7 +56,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--force", action="store_true", help="let --out write into a non-empty DIR")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--markdown", action="store_true", help="print the report as Markdown")
+    p.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the report as Markdown, a section of a document (docs/paper.md)",
+    )
     p.add_argument(
         "--check",
         action="store_true",
@@ -199,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report.to_dict())
     elif args.markdown:
-        print(markdown(report), end="")
+        print(markdown(report, level=2), end="")
     else:
         print(_text(report))
     return EXIT_FAILED_ROWS if args.check and report.failed else 0

@@ -352,3 +352,12 @@ def test_markdown_and_figures_carry_every_row(report: PaperReport, tmp_path: Pat
     assert text.count("**FAIL**") == len(report.failed)
     assert "(paper-fig9.png)" in text and "(paper-fig10.png)" in text
     assert "Jacobian RMS error [N], proposed" in text
+
+
+def test_the_docs_page_carries_every_row(report: PaperReport) -> None:
+    """docs/paper.md holds the command's output below its marker (regenerated as it says)."""
+    page = (Path(__file__).resolve().parents[2] / "docs" / "paper.md").read_text()
+    head, marker, generated = page.partition("\n<!-- generated below")
+    assert marker and "--markdown >> docs/paper.md" in head
+    for r in report.rows:
+        assert r.claim.replace("|", "\\|") in generated, r.key
