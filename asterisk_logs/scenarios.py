@@ -18,19 +18,16 @@ from dataclasses import dataclass
 
 from asterisk_logs.backend import CONTROL_PERIOD_NS
 from asterisk_logs.controllers.base import Controller
-from asterisk_logs.controllers.previous import ThreeLegController
 from asterisk_logs.errors import ParameterError
+from asterisk_logs.lift import (
+    LIFT_STEP_M,
+    SETTLE_SAMPLES,
+    STILL_SAMPLES,
+    lift_moves,
+    lift_step_m,
+)
 
 __all__ = ["SCENARIOS", "Scenario", "climb", "hold", "make_scenario", "paper_lift", "prepare"]
-
-#: Paper IV-D: samples of d_move = 0 before the lift.
-STILL_SAMPLES = 200
-#: Paper IV-D: d_move of the proposed method during the lift [m per sample].
-LIFT_STEP_M = -0.001
-#: Paper IV-E.2: speed of the previous method's reference position [m/s].
-PREVIOUS_SPEED_M_S = 0.067
-#: Samples of d_move = 0 after the lift (ours: the body settles, ~1.8 s).
-SETTLE_SAMPLES = 100
 
 
 @dataclass(frozen=True)
@@ -96,10 +93,8 @@ def paper_lift(rung_spacing_m: float, step_m: float = LIFT_STEP_M) -> Scenario:
     """Paper IV-D: 200 still samples, then ``step_m`` per sample until the body rose l."""
     if not step_m < 0:
         raise ParameterError(f"lift step {step_m} m per sample", "give a negative step (rise)")
-    full = int(rung_spacing_m // -step_m)
-    rest = rung_spacing_m - full * -step_m
-    moves = [step_m] * full + ([-rest] if rest > 1e-12 else [])
-    schedule = (0.0,) * STILL_SAMPLES + tuple(moves) + (0.0,) * SETTLE_SAMPLES
+    moves = lift_moves(rung_spacing_m, step_m)
+    schedule = (0.0,) * STILL_SAMPLES + moves + (0.0,) * SETTLE_SAMPLES
     start = STILL_SAMPLES
     return Scenario("paper-lift", schedule, lift_start=start, lift_end=start + len(moves))
 
@@ -113,10 +108,7 @@ def make_scenario(
     if name == "hold":
         return hold(5.0 if duration_s is None else duration_s)
     if name == "paper-lift":
-        step = LIFT_STEP_M
-        if isinstance(controller, ThreeLegController):
-            step = -PREVIOUS_SPEED_M_S * CONTROL_PERIOD_NS * 1e-9
-        scenario = paper_lift(rung_spacing_m, step)
+        scenario = paper_lift(rung_spacing_m, lift_step_m(controller))
         if duration_s is not None:
             ticks = max(1, round(duration_s / (CONTROL_PERIOD_NS * 1e-9)))
             scenario = Scenario(

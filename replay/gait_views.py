@@ -12,11 +12,12 @@ import rerun as rr
 
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.log.load import Log
+from asterisk_logs.phases import LegRole
 
 __all__ = ["send_gait"]
 
-#: The role code of a leg holding its rung (asterisk_logs.gait.climb.ROLES[0]).
-_STANCE = 0
+#: The role code of a leg holding its rung.
+_STANCE = LegRole.STANCE
 
 
 def send_gait(  # noqa: PLR0917 (one run's data)

@@ -20,6 +20,7 @@ from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import BoolArray, FloatArray, IntArray, kinematics
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
+from asterisk_logs.phases import GaitPhase
 from asterisk_logs.scenarios import Scenario
 from sim.backend import SimBackend, Truth
 from sim.mjcf import Scene, scene_for, scene_rungs
@@ -265,10 +266,6 @@ def in_u(scene: Scene, rung_offset: FloatArray) -> BoolArray:
     return np.asarray((np.abs(across) < reach) & (along > -reach * hook.depth) & (along < reach))
 
 
-#: The gait's phase index of the lift (asterisk_logs.gait.climb.PHASES).
-_LIFT_PHASE = 4
-
-
 def _climb_summary(
     scene: Scene, controller: Controller, states: list[Any], truths: list[Truth]
 ) -> dict[str, Any]:
@@ -283,7 +280,7 @@ def _climb_summary(
     lifts = 1  # the first lift starts from the start posture, the others after the moves
     for t in range(1, min(len(states), len(truths))):
         before, now = states[t - 1].phase, states[t].phase
-        if now == _LIFT_PHASE and before != _LIFT_PHASE:
+        if now == GaitPhase.LIFT and before != GaitPhase.LIFT:
             expected = [scene.lower_rung + lifts + (1 if u else 0) for u in upper]
             lifts += 1
             found = truths[t].hook_rung.tolist()

@@ -51,6 +51,9 @@ class FootSpaceController:
     """Base of the paper's controllers; see the module docstring."""
 
     name: ClassVar[str] = "footspace"
+    #: Speed of the body reference in a lift [m/s] (:mod:`asterisk_logs.lift`); None: the
+    #: paper's d_move of -1 mm per sample.
+    lift_speed_m_s: ClassVar[float | None] = None
 
     def __init__(self, model: RobotModel, params: ControllerParams) -> None:
         self.model = model

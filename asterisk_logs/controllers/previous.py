@@ -38,6 +38,7 @@ from asterisk_logs.controllers.proposed_params import (
     j1_hold_param,
 )
 from asterisk_logs.errors import ParameterError
+from asterisk_logs.lift import PREVIOUS_SPEED_M_S
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 
@@ -98,6 +99,8 @@ class ThreeLegController(FootSpaceController):
 
     name: ClassVar[str] = "previous"
     params_type: ClassVar[type[PreviousParams]] = PreviousParams
+    #: Paper IV-E.2: the reference position moves at 0.067 m/s.
+    lift_speed_m_s: ClassVar[float | None] = PREVIOUS_SPEED_M_S
 
     def __init__(self, model: RobotModel, params: PreviousParams | None = None) -> None:
         super().__init__(model, params or PreviousParams())

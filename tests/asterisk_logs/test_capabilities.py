@@ -36,3 +36,23 @@ def test_the_gait_around_each_controller_is_a_gait_and_not_restored(
     assert gait_of(gait) is gait
     assert gait.stop_reason is None and gait.rungs_climbed == 0
     assert restorable(gait) is None  # its memory is more than one logged record
+
+
+def test_the_phase_and_role_enums_name_the_gaits_codes() -> None:
+    from asterisk_logs.gait.params import PHASES, ROLES  # noqa: PLC0415
+    from asterisk_logs.phases import GaitPhase, LegRole  # noqa: PLC0415
+
+    assert tuple(p.name.lower() for p in GaitPhase) == PHASES
+    assert tuple(r.name.lower() for r in LegRole) == ROLES
+
+
+def test_the_lift_is_defined_once(model: RobotModel) -> None:
+    from asterisk_logs import lift  # noqa: PLC0415
+    from asterisk_logs.gait import params  # noqa: PLC0415
+
+    # The gait's copies (until it imports these) hold the same values.
+    assert params.LIFT_STEP_M == lift.LIFT_STEP_M
+    assert params.PREVIOUS_SPEED_M_S == lift.PREVIOUS_SPEED_M_S
+    step = lift.lift_step_m(make_controller("previous", model))
+    assert step == -params.PREVIOUS_SPEED_M_S * (17_600_000 * 1e-9)
+    assert lift.lift_step_m(make_controller("proposed", model)) == lift.LIFT_STEP_M

@@ -171,7 +171,15 @@ def test_a_hook_beside_its_rung_is_not_seated(model: RobotModel) -> None:
     beside = seated.copy()
     beside[5] = [0.0, -0.021]
     states = [SimpleNamespace(phase=p) for p in (3, 4)]
-    gait = SimpleNamespace(rungs_climbed=1, stop_reason="done")
+    gait = SimpleNamespace(  # what a GaitController declares
+        name="fake",
+        stop_reason="done",
+        roles=(),
+        gait=None,
+        params=None,
+        rungs_climbed=1,
+        drain_events=list,
+    )
     good = _climb_summary(scene, gait, states, [truth(seated)] * 2)
     bad = _climb_summary(scene, gait, states, [truth(beside)] * 2)
     assert good["hooks_seated_right"] is True
