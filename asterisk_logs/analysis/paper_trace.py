@@ -22,9 +22,17 @@ from asterisk_logs.geometry import N_JOINTS, N_LEGS
 from asterisk_logs.kinematics import BoolArray, FloatArray
 
 if TYPE_CHECKING:
+    from asterisk_logs.log.load import Log
     from sim.experiment import SimRun
 
-__all__ = ["METHODS", "PaperLogError", "PaperTrace", "trace_from_log", "trace_from_sim"]
+__all__ = [
+    "METHODS",
+    "PaperLogError",
+    "PaperTrace",
+    "open_paper_log",
+    "trace_from_log",
+    "trace_from_sim",
+]
 
 #: The two methods the paper compares: IV-D (proposed) and IV-E (previous).
 METHODS = ("proposed", "previous")
@@ -128,14 +136,14 @@ def _joints(frame: Any, field: str) -> FloatArray:
     return cols.reshape(len(frame), N_LEGS, N_JOINTS)
 
 
-def trace_from_log(path: str | Path) -> PaperTrace:
-    """The trace of a paper-lift log written by ``asterisk record`` (simulation or robot).
+def open_paper_log(path: str | Path) -> tuple[Log, str]:
+    """Open a paper-lift log written by ``asterisk record`` and name its method, reading only
+    its summary and metadata.
 
-    Raises :class:`PaperLogError` for a log of another scenario or controller, and the log
-    package's errors for a file that is not a readable log.
+    Raises :class:`PaperLogError` for a missing file or a log of another scenario or
+    controller, and the log package's errors for a file that is not a readable log.
     """
     from asterisk_logs.log.load import open_log  # noqa: PLC0415
-    from asterisk_logs.log.model import recorded_model  # noqa: PLC0415
 
     p = Path(path)
     if not p.is_file():
@@ -151,6 +159,17 @@ def trace_from_log(path: str | Path) -> PaperTrace:
     for topic in ("/controller/state", "/joint_states"):
         if topic not in log.topics:
             raise PaperLogError(f"{p} has no {topic} channel", "record the run again")
+    return log, method
+
+
+def trace_from_log(path: str | Path | Log) -> PaperTrace:
+    """The trace of a paper-lift log (:func:`open_paper_log`), simulation or robot."""
+    from asterisk_logs.log.model import recorded_model  # noqa: PLC0415
+
+    log, method = open_paper_log(path) if isinstance(path, str | Path) else (path, "")
+    method = method or _method(log.metadata.get("controller", {}).get("name", "?"), str(path))
+    p = log.path
+    run = log.metadata.get("run", {})
     state = log.frame("/controller/state")
     model = recorded_model(log)
     touching = force = proxy = None

@@ -11,7 +11,12 @@ from typing import Any
 
 from asterisk_logs.analysis.paper import TOLERANCES, PaperReport, paper_report
 from asterisk_logs.analysis.paper_render import RESULT, markdown
-from asterisk_logs.analysis.paper_trace import METHODS, PaperTrace, trace_from_log
+from asterisk_logs.analysis.paper_trace import (
+    METHODS,
+    PaperTrace,
+    open_paper_log,
+    trace_from_log,
+)
 from asterisk_logs.cli.common import (
     add_geometry_option,
     add_set_option,
@@ -52,7 +57,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--out",
         metavar="DIR",
         help="write DIR/report.md, DIR/report.json and the figures DIR/paper-fig9.png, "
-        "DIR/paper-fig10.png (refuses a non-empty DIR without --force)",
+        "DIR/paper-fig10.png (refuses a DIR that is not empty without --force)",
     )
     p.add_argument("--force", action="store_true", help="let --out write into a non-empty DIR")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -127,16 +132,16 @@ def _from_logs(paths: list[str]) -> dict[str, PaperTrace]:
         raise ParameterError(
             f"{len(paths)} --log files", "give at most one log per method (proposed, previous)"
         )
-    traces: dict[str, PaperTrace] = {}
-    for path in paths:
-        tr = trace_from_log(path)
-        if tr.method in traces:
+    opened: dict[str, tuple[Any, str]] = {}
+    for path in paths:  # every log checked before any is read in full
+        log, method = open_paper_log(path)
+        if method in opened:
             raise ParameterError(
-                f"--log {path} and --log {traces[tr.method].source} both ran {tr.method}",
+                f"--log {path} and --log {opened[method][1]} both ran {method}",
                 "give one log of each method",
             )
-        traces[tr.method] = tr
-    return traces
+        opened[method] = (log, path)
+    return {method: trace_from_log(log) for method, (log, _) in opened.items()}
 
 
 def _check_args(args: argparse.Namespace) -> None:

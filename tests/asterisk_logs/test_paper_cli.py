@@ -121,6 +121,7 @@ def test_one_log_reports_its_method_alone(
     [
         (["--log", "missing.mcap"], "is not a file"),
         (["--log", "{hold}"], "'hold' log"),
+        (["--log", "{proposed}", "--log", "{hold}"], "'hold' log"),
         (["--log", "{proposed}", "--log", "{proposed}"], "both ran proposed"),
         (["--log", "{proposed}", "--log", "{previous}", "--log", "{previous}"], "3 --log"),
         (["--log", "{proposed}", "--set", "b2=0"], "--log with --set"),
@@ -144,6 +145,7 @@ def test_bad_input_exits_2_before_any_run(
     says: str,
 ) -> None:
     monkeypatch.setattr(paper_cli, "simulate_traces", pytest.fail)  # no simulation may start
+    monkeypatch.setattr(paper_cli, "trace_from_log", pytest.fail)  # nor a log be read in full
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("x")
     (tmp_path / "notmcap.mcap").write_text("not a log")
@@ -157,3 +159,12 @@ def test_bad_input_exits_2_before_any_run(
     assert code == 2
     assert err.startswith("error: ") and says in err, err
     assert "Traceback" not in err and out == ""
+
+
+def test_help_has_an_example_and_says_what_it_writes(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["paper", "--help"])
+    assert info.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "example: asterisk paper" in out
+    assert "writes only --out" in out and "refuses a DIR that is not empty without --force" in out
