@@ -99,6 +99,8 @@ def _peak(tr: PaperTrace, x: FloatArray, ticks: slice | None, legs: tuple[int, .
     s, first = _ticks(tr, ticks)
     chosen = list(legs) if legs else list(range(N_LEGS))
     part = x[s][:, chosen]
+    if part.size == 0:  # a run that ended before those ticks: nothing to compare
+        return Peak(float("nan"), first, chosen[0])
     t, k = np.unravel_index(int(np.argmax(part)), part.shape)
     return Peak(float(part[t, k] * 1e3), first + int(t), chosen[int(k)])
 
@@ -106,6 +108,8 @@ def _peak(tr: PaperTrace, x: FloatArray, ticks: slice | None, legs: tuple[int, .
 def equal_share(tr: PaperTrace, legs: tuple[int, ...] = (1, 3, 5)) -> tuple[FloatArray, float]:
     """RMS e_z [mm] of ``legs`` over the lift, and the smallest over the largest (1: equal)."""
     ez = tr.e[tr.lift(), :, 2][:, list(legs)] * 1e3
+    if ez.size == 0:
+        return np.zeros(len(legs)), 0.0
     rms = np.sqrt(np.mean(ez * ez, axis=0))
     return rms, float(rms.min() / rms.max()) if rms.max() > 0 else 0.0
 

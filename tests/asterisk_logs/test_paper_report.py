@@ -361,3 +361,12 @@ def test_the_docs_page_carries_every_row(report: PaperReport) -> None:
     assert marker and "--markdown >> docs/paper.md" in head
     for r in report.rows:
         assert r.claim.replace("|", "\\|") in generated, r.key
+
+
+def test_a_run_that_ended_before_the_lift_fails_its_rows_without_raising() -> None:
+    short = _trace(120, fell=True, rise_m=-0.09)
+    rows = {r.key: r for r in paper_report(short, replace(short, method="previous")).rows}
+    for key in ("proposed.rise", "proposed.peak_E_lift", "previous.equal_ez", "previous.rise"):
+        assert rows[key].passed is False, key
+    assert rows["proposed.legs_2_4_drop"].value == [None, None]
+    json.dumps(PaperReport(list(rows.values()), {}).to_dict())
