@@ -34,7 +34,7 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str
 def rows_table(rows: Sequence[Row]) -> str:
     """The claims table: one line per row."""
     return markdown_table(
-        ["method", "paper", "claim", "paper's value", "ours", "tolerance", "result"],
+        ["method", "section", "claim", "paper's value", "ours", "tolerance", "result"],
         [
             [r.method, r.section, r.claim, r.paper, r.ours, r.tolerance, RESULT[r.passed]]
             for r in rows
