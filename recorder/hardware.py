@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -19,21 +20,13 @@ from asterisk_logs.dynamixel import table as dt
 from asterisk_logs.dynamixel.backend import DynamixelBackend, DynamixelConfig
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.log import schema
-from asterisk_logs.log.encode import ERROR, INFO, event_payload, stamp
-from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
-from asterisk_logs.loop import Observer, TickEvent, run
+from asterisk_logs.log.encode import stamp
+from asterisk_logs.log.writer import LogWriter
+from asterisk_logs.loop import RunOutcome, TickEvent
 from asterisk_logs.scenarios import Scenario
-from recorder.record import (
-    STALL_S,
-    LogObserver,
-    RecordResult,
-    geometry_file_bytes,
-    geometry_metadata,
-    run_metadata,
-    stop_on_signals,
-)
+from recorder.record import RecordOptions, RecordResult, record_run
 
-__all__ = ["SafetyMonitor", "record_dynamixel"]
+__all__ = ["DynamixelRecording", "SafetyMonitor", "record_dynamixel"]
 
 #: Error bits that stop the robot: overload, overheating.
 FATAL_BITS = dt.ERR_OVERLOAD | dt.ERR_OVERHEAT
@@ -74,6 +67,86 @@ def _bus_stats(backend: DynamixelBackend, t_ns: int) -> bytes:
     )
 
 
+class DynamixelRecording:
+    """A recording on the Dynamixel bus: /bus/stats every tick, the safety monitor, the
+    ``dynamixel`` metadata record; after a safe stop the last commands are held for
+    ``hold_s`` before the backend closes."""
+
+    name = "dynamixel"
+    topics = schema.HARDWARE_TOPICS
+    truth = None
+
+    def __init__(
+        self,
+        config: DynamixelConfig,
+        model: RobotModel,
+        max_failures: int = 5,
+        hold_s: float = 0.5,
+    ) -> None:
+        self.config = config
+        self.hold_s = hold_s
+        self._backend = DynamixelBackend(config, model)
+        self.safety = SafetyMonitor(self._backend, max_failures)
+
+    @property
+    def backend(self) -> DynamixelBackend:
+        """The bus."""
+        return self._backend
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """The ``dynamixel`` record: port, baud, ids, return delay, the clock's start."""
+        c = self.config
+        return {
+            "dynamixel": {
+                "port": c.port,
+                "baud": str(c.baud),
+                "ids": ",".join(map(str, c.ids)),
+                "return_delay": str(c.return_delay),
+                "start_monotonic_ns": str(time.monotonic_ns()),
+            }
+        }
+
+    def attachments(self) -> list[tuple[str, str, bytes]]:
+        """None besides the geometry."""
+        return []
+
+    def before_log(self, event: TickEvent) -> str | None:
+        """Nothing before the tick is logged."""
+        return None
+
+    def after_log(self, event: TickEvent, writer: LogWriter) -> str | None:
+        """The bus statistics of the tick, then the safety check."""
+        t_ns = event.reading.t_ns
+        writer.write("/bus/stats", t_ns, _bus_stats(self._backend, t_ns))
+        return self.safety(event)
+
+    def end_time_ns(self, outcome: RunOutcome, scenario: Scenario) -> int:
+        """Now, on the backend's clock."""
+        return self._backend.now_ns()
+
+    def is_fault(self, reason: str) -> bool:
+        """A safe stop."""
+        return reason.startswith("safe stop")
+
+    def after_run(self, reason: str) -> None:
+        """After a safe stop, hold the last commands for ``hold_s``."""
+        if not self.is_fault(reason):
+            return
+        b = self._backend
+        deadline = time.monotonic() + self.hold_s
+        while time.monotonic() < deadline:
+            b.write(b.last_sent)
+            b.wait_period()
+
+    def summary(self, outcome: RunOutcome, messages: int, controller: Controller) -> dict[str, Any]:
+        """Ticks and stop reason (no truth: the rise is unknown)."""
+        return {"ticks": outcome.ticks, "stop_reason": outcome.stop_reason, "rise_m": None}
+
+    def close(self) -> None:
+        """Hold or release the servos as configured, free the port."""
+        self._backend.close()
+
+
 def record_dynamixel(  # noqa: PLR0917 (the recording's settings)
     model: RobotModel,
     controller: Controller,
@@ -82,65 +155,10 @@ def record_dynamixel(  # noqa: PLR0917 (the recording's settings)
     config: DynamixelConfig,
     out: str | Path,
     *,
-    geometry_path: str | None = None,
-    flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
     max_failures: int = 5,
     hold_s: float = 0.5,
-    progress: Observer | None = None,
+    **options: Unpack[RecordOptions],
 ) -> RecordResult:
     """Run ``scenario`` on the Dynamixel bus at ``config.port`` and write its log."""
-    backend = DynamixelBackend(config, model)
-    safety = SafetyMonitor(backend, max_failures)
-    try:
-        with LogWriter(out, topics=schema.HARDWARE_TOPICS, flush_interval_s=flush_interval_s) as w:
-            for name, data in run_metadata(
-                "dynamixel", scenario, controller, controller_ref, 0
-            ).items():
-                w.add_metadata(name, data)
-            w.add_metadata(
-                "dynamixel",
-                {
-                    "port": config.port,
-                    "baud": str(config.baud),
-                    "ids": ",".join(map(str, config.ids)),
-                    "return_delay": str(config.return_delay),
-                    "start_monotonic_ns": str(time.monotonic_ns()),
-                },
-            )
-            w.add_metadata("robot_geometry", geometry_metadata(model))
-            w.add_attachment(
-                "geometry.toml", "application/toml", geometry_file_bytes(geometry_path), 0
-            )
-            log = LogObserver(w, backend, model, scenario, controller=controller)
-            log.note(0, INFO, f"start: {scenario.name} with {controller_ref} (dynamixel)")
-            w.flush()
-
-            def watch(event: TickEvent) -> str | None:
-                log(event)
-                w.write("/bus/stats", event.reading.t_ns, _bus_stats(backend, event.reading.t_ns))
-                return safety(event)
-
-            observers: list[Observer] = [watch, *([progress] if progress else [])]
-
-            def finish_stalled(reason: str) -> None:
-                # The servos keep their last goals (torque on, whatever torque_off_on_close
-                # says: the stalled main thread may own the bus): the robot holds where it is.
-                t = log.last_t_ns
-                w.write_last("/events", t, event_payload(t, ERROR, f"end: {reason}"), STALL_S)
-                w.close(timeout_s=STALL_S)
-
-            with stop_on_signals(finish_stalled) as stop:
-                outcome = run(backend, controller, scenario, [*observers, stop])
-            reason = outcome.stop_reason or "finished"
-            t_end = time.monotonic_ns() - backend._t0
-            log.note(t_end, ERROR if reason.startswith("safe stop") else INFO, f"end: {reason}")
-            if reason.startswith("safe stop"):
-                deadline = time.monotonic() + hold_s
-                while time.monotonic() < deadline:  # hold the last commands
-                    backend.write(backend.last_sent)
-                    backend.wait_period()
-            messages = w.messages
-    finally:
-        backend.close()
-    summary = {"ticks": outcome.ticks, "stop_reason": outcome.stop_reason, "rise_m": None}
-    return RecordResult(Path(out), outcome, messages, summary)
+    session = DynamixelRecording(config, model, max_failures, hold_s)
+    return record_run(session, model, controller, controller_ref, scenario, out, **options)

@@ -1,10 +1,12 @@
 """Record an experiment: the control loop with a log observer writing every channel.
 
-``record_sim`` runs a scenario on the simulated robot and writes the MCAP log of
-:mod:`asterisk_logs.log.schema`. SIGINT and SIGTERM stop the run between two ticks and finish
-the file cleanly (summary, index); a controller stalled in a step does not reach the next tick,
-so :data:`STALL_S` after the signal a watchdog thread finishes the file itself and ends the
-process (exit 128 + the signal). The writer's timed flushes bound what a SIGKILL can lose.
+:func:`record_run` runs a scenario on any backend (its :class:`BackendRecording`, looked up by
+name in :mod:`recorder.backends`) and writes the MCAP log of :mod:`asterisk_logs.log.schema`;
+``record_sim`` is that path on the simulated robot. SIGINT and SIGTERM stop the run between two
+ticks and finish the file cleanly (summary, index); a controller stalled in a step does not
+reach the next tick, so :data:`STALL_S` after the signal a watchdog thread finishes the file
+itself and ends the process (exit 128 + the signal). The writer's timed flushes bound what a
+SIGKILL can lose.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol, TypedDict, Unpack
 
 from asterisk_logs import __version__
 from asterisk_logs.backend import Backend
@@ -43,12 +45,21 @@ from asterisk_logs.log.encode import (
 )
 from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
+from asterisk_logs.run import RUN_SPEC_RECORD, RunSpec
 from asterisk_logs.scenarios import Scenario
 
 if TYPE_CHECKING:
     from sim.perturb import Perturbation
 
-__all__ = ["LogObserver", "RecordResult", "record_sim", "run_metadata"]
+__all__ = [
+    "BackendRecording",
+    "LogObserver",
+    "RecordOptions",
+    "RecordResult",
+    "record_run",
+    "record_sim",
+    "run_metadata",
+]
 
 #: Time a run has after SIGINT/SIGTERM to reach its next tick before the watchdog finishes the
 #: log [s]: a tick is 17.6 ms, so this is a controller stalled in its step.
@@ -237,6 +248,140 @@ class RecordResult:
     summary: dict[str, Any]
 
 
+class BackendRecording(Protocol):
+    """One backend's part of a recording (:mod:`recorder.backends` looks them up by name).
+
+    The recording path (:func:`record_run`) is the same for every backend; what differs is here:
+    the backend driven, the channels it has, its metadata records and attachments, the checks
+    before and after each tick is logged, the time of the end note, what happens after a fault
+    and the summary.
+    """
+
+    #: The backend's name in the logs' ``run.backend``.
+    name: str
+
+    @property
+    def topics(self) -> tuple[str, ...]:
+        """Topics the log declares (:mod:`asterisk_logs.log.schema`)."""
+        ...
+
+    @property
+    def backend(self) -> Backend:
+        """The robot the loop drives."""
+        ...
+
+    @property
+    def truth(self) -> Callable[[], Any] | None:
+        """Ground truth of the tick for /sim/contact_forces, or None (hardware)."""
+        ...
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """The backend's own metadata records."""
+        ...
+
+    def attachments(self) -> list[tuple[str, str, bytes]]:
+        """(name, media type, data) attached besides geometry.toml."""
+        ...
+
+    def before_log(self, event: TickEvent) -> str | None:
+        """Called before the tick is logged; a reason ends the run (the tick is logged)."""
+        ...
+
+    def after_log(self, event: TickEvent, writer: LogWriter) -> str | None:
+        """Called after the tick is logged (write backend channels); a reason ends the run."""
+        ...
+
+    def end_time_ns(self, outcome: RunOutcome, scenario: Scenario) -> int:
+        """Log time of the end note."""
+        ...
+
+    def is_fault(self, reason: str) -> bool:
+        """Whether a stop reason is a fault (its end note is an ERROR)."""
+        ...
+
+    def after_run(self, reason: str) -> None:
+        """What the robot does once the loop has stopped (hold after a fault)."""
+        ...
+
+    def summary(self, outcome: RunOutcome, messages: int, controller: Controller) -> dict[str, Any]:
+        """The recording's summary (``asterisk record --json``)."""
+        ...
+
+    def close(self) -> None:
+        """Release the backend."""
+        ...
+
+
+def record_run(  # noqa: PLR0917 (what a recording is made of)
+    session: BackendRecording,
+    model: RobotModel,
+    controller: Controller,
+    controller_ref: str,
+    scenario: Scenario,
+    out: str | Path,
+    *,
+    geometry_path: str | None = None,
+    flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
+    progress: Observer | None = None,
+    spec: RunSpec | None = None,
+) -> RecordResult:
+    """Run ``scenario`` on ``session``'s backend and write its log to ``out`` (module
+    docstring); ``spec``: the run's description, kept in the ``run_spec`` metadata record."""
+    try:
+        with LogWriter(out, topics=session.topics, flush_interval_s=flush_interval_s) as writer:
+            records = run_metadata(session.name, scenario, controller, controller_ref, 0)
+            for name, data in (records | session.metadata()).items():
+                writer.add_metadata(name, data)
+            writer.add_metadata("robot_geometry", geometry_metadata(model))
+            writer.add_attachment(
+                "geometry.toml", "application/toml", geometry_file_bytes(geometry_path), 0
+            )
+            for name, media_type, blob in session.attachments():
+                writer.add_attachment(name, media_type, blob, 0)
+            if spec is not None:
+                writer.add_metadata(RUN_SPEC_RECORD, spec.metadata())
+            log = LogObserver(writer, session.backend, model, scenario, session.truth, controller)
+            log.note(0, INFO, f"start: {scenario.name} with {controller_ref} ({session.name})")
+            writer.flush()
+
+            def watch(event: TickEvent) -> str | None:
+                reason = session.before_log(event)
+                log(event)  # the tick is logged even when it is the one that ends the run
+                after = session.after_log(event, writer)
+                return reason if reason is not None else after
+
+            observers: list[Observer] = [watch, *([progress] if progress is not None else [])]
+
+            def finish_stalled(reason: str) -> None:
+                # A hardware backend's servos keep their last goals (the stalled main thread
+                # may own the bus): the robot holds where it is.
+                t = log.last_t_ns
+                writer.write_last("/events", t, event_payload(t, ERROR, f"end: {reason}"), STALL_S)
+                writer.close(timeout_s=STALL_S)
+
+            with stop_on_signals(finish_stalled) as stop:
+                outcome = run(session.backend, controller, scenario, [*observers, stop])
+            reason = outcome.stop_reason or "finished"
+            level = ERROR if session.is_fault(reason) else INFO
+            log.note(session.end_time_ns(outcome, scenario), level, f"end: {reason}")
+            session.after_run(reason)
+            messages = writer.messages
+    finally:
+        session.close()
+    return RecordResult(
+        Path(out), outcome, messages, session.summary(outcome, messages, controller)
+    )
+
+
+class RecordOptions(TypedDict, total=False):
+    """The keyword options of :func:`record_run` that every backend's recording takes."""
+
+    geometry_path: str | None
+    flush_interval_s: float
+    progress: Observer | None
+    spec: RunSpec | None
+
+
 def record_sim(
     model: RobotModel,
     controller: Controller,
@@ -246,71 +391,11 @@ def record_sim(
     *,
     realistic: bool = False,
     perturbation: Perturbation | None = None,
-    geometry_path: str | None = None,
-    flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
-    progress: Observer | None = None,
+    **options: Unpack[RecordOptions],
 ) -> RecordResult:
     """Run ``scenario`` in simulation and write its log to ``out``; ``perturbation``: the
     drawn world of a seed (:mod:`sim.perturb`), kept in the ``sim`` metadata record."""
-    from sim.backend import SimBackend  # noqa: PLC0415 (MuJoCo only when simulating)
-    from sim.experiment import SETTLE_S, FallDetector, settle_hanging  # noqa: PLC0415
-    from sim.mjcf import scene_for  # noqa: PLC0415
-    from sim.servo import ServoModel  # noqa: PLC0415
+    from recorder.simulated import SimRecording  # noqa: PLC0415 (MuJoCo only when simulating)
 
-    servo = ServoModel(model.stall_torque_nm, realistic=realistic)
-    backend = SimBackend(scene_for(model, servo, scenario.rungs, perturbation))
-    fall = FallDetector(backend, settle_hanging(backend, SETTLE_S))
-    with LogWriter(out, topics=schema.SIM_TOPICS, flush_interval_s=flush_interval_s) as writer:
-        for name, data in run_metadata("sim", scenario, controller, controller_ref, 0).items():
-            writer.add_metadata(name, data)
-        run_info = {"servo": "realistic" if realistic else "ideal", "settle_s": str(SETTLE_S)}
-        if perturbation is not None:
-            run_info["seed"] = str(perturbation.seed)
-            run_info["perturbation"] = perturbation.to_json()
-        writer.add_metadata("sim", run_info)
-        writer.add_metadata("robot_geometry", geometry_metadata(model))
-        writer.add_attachment(
-            "geometry.toml", "application/toml", geometry_file_bytes(geometry_path), 0
-        )
-        writer.add_attachment("model.mjcf.xml", "application/xml", backend.mjcf.encode(), 0)
-        log = LogObserver(
-            writer, backend, model, scenario, truth=lambda: fall.last_truth, controller=controller
-        )
-        log.note(0, INFO, f"start: {scenario.name} with {controller_ref} (sim)")
-        writer.flush()
-
-        def watch(event: TickEvent) -> str | None:
-            reason = fall(event)  # ground truth of the tick, then the fall check
-            log(event)  # the tick is logged even when it is the one that fell
-            return reason
-
-        observers: list[Observer] = [watch]
-        if progress is not None:
-            observers.append(progress)
-
-        def finish_stalled(reason: str) -> None:
-            t = log.last_t_ns
-            writer.write_last("/events", t, event_payload(t, ERROR, f"end: {reason}"), STALL_S)
-            writer.close(timeout_s=STALL_S)
-
-        with stop_on_signals(finish_stalled) as stop:
-            outcome = run(backend, controller, scenario, [*observers, stop])
-        last_t = (outcome.ticks - 1) * scenario.period_ns
-        reason = outcome.stop_reason or "finished"
-        log.note(last_t, ERROR if reason.startswith("fell") else INFO, f"end: {reason}")
-        truth = fall.last_truth
-        summary: dict[str, Any] = {
-            "ticks": outcome.ticks,
-            "stop_reason": outcome.stop_reason,
-            "rise_m": None if truth is None else float(truth.body_pos[2]) - fall.z0,
-            "messages": writer.messages,
-            "fell": reason.startswith("fell"),
-        }
-        gait = gait_of(controller)
-        if gait is not None:  # a climb: how far it got, and why it stopped
-            summary["rungs_climbed"] = int(gait.rungs_climbed)
-            summary["gait_stop"] = gait.stop_reason
-        if perturbation is not None:
-            summary["perturbation"] = perturbation.to_dict()
-        messages = writer.messages
-    return RecordResult(Path(out), outcome, messages, summary)
+    session = SimRecording(model, scenario, realistic, perturbation)
+    return record_run(session, model, controller, controller_ref, scenario, out, **options)

@@ -44,6 +44,7 @@ from asterisk_logs.log.columns import state_columns
 from asterisk_logs.log.errors import LogFormatError
 from asterisk_logs.log.load import Log, open_log
 from asterisk_logs.log.model import recorded_model
+from asterisk_logs.run import split_overrides
 from replay import modes
 from replay.errors import ReplayError
 
@@ -164,13 +165,8 @@ def build_controller(
             "(or package.module:Class, proposed, previous)",
         ) from err
     gait_meta = inputs.log.metadata.get("gait")
-    gait_over: dict[str, str] = {}
-    if gait_meta is not None:  # a climb: the gait's overrides are the user's gait names
-        from asterisk_logs.gait.climb import GaitParams  # noqa: PLC0415
-
-        names = {d["name"] for d in GaitParams().describe()}
-        gait_over = {k: v for k, v in overrides.items() if k in names}
-        overrides = {k: v for k, v in overrides.items() if k not in names}
+    # A climb: the user's overrides of gait parameters go to the gait.
+    overrides, gait_over = split_overrides(overrides, climb=gait_meta is not None)
     # Parameters added after the log was recorded run as the code then ran, when the log is
     # replayed through the controller that recorded it.
     base = type(probe.params).logged_values(inputs.params, ref == inputs.controller_ref)

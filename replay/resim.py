@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -13,11 +13,12 @@ import numpy as np
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.loop import Observer
+from asterisk_logs.run import RunSpec, split_overrides
 from asterisk_logs.scenarios import Scenario, climb
 from recorder.record import RecordResult, record_sim
 from replay.replay import DEFAULT_TOLERANCE, ReplayError, ReplayInputs, compare, sha256
 
-__all__ = ["compare_resim", "resimulate"]
+__all__ = ["compare_resim", "resim_spec", "resimulate"]
 
 
 def compare_resim(
@@ -60,15 +61,30 @@ def compare_resim(
     return report
 
 
-def resimulate(
+def resim_spec(inputs: ReplayInputs, reference: str, overrides: Mapping[str, str]) -> RunSpec:
+    """The description of a resimulation: the log's run with the controller ``reference`` and
+    the user's ``overrides`` on top of the log's own."""
+    logged = RunSpec.from_log(inputs.log.metadata)
+    controller, gait = split_overrides(overrides, climb=logged.scenario == "climb")
+    return logged.replace(
+        controller=reference,
+        overrides=dict(logged.overrides) | controller,
+        gait_overrides=dict(logged.gait_overrides) | gait,
+    )
+
+
+def resimulate(  # noqa: PLR0917 (what a resimulation is made of)
     inputs: ReplayInputs,
     controller: Controller,
     reference: str,
     out: str | Path,
     progress: Callable[[Scenario], Observer | None] | None = None,
+    spec: RunSpec | None = None,
 ) -> RecordResult:
     """Re-run the log's scenario (its d_move schedule, geometry, servo mode and, for a seeded
-    run, its drawn world) closed loop; ``progress(scenario)`` may give a tick observer."""
+    run, its drawn world) closed loop; ``progress(scenario)`` may give a tick observer;
+    ``spec``: the run's description for the new log (default :func:`resim_spec` without
+    overrides)."""
     run = inputs.log.metadata.get("run", {})
     sim = inputs.log.metadata.get("sim", {})
     world = None
@@ -109,4 +125,5 @@ def resimulate(
         realistic=realistic,
         perturbation=world,
         progress=None if progress is None else progress(scenario),
+        spec=resim_spec(inputs, reference, {}) if spec is None else spec,
     )

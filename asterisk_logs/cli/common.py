@@ -7,19 +7,22 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from asterisk_logs.geometry import RobotModel, default_model, load_model
+
+if TYPE_CHECKING:
+    from asterisk_logs.run import RunSpec
 
 __all__ = [
     "add_geometry_option",
     "add_set_option",
     "check_output",
     "model_from_args",
-    "perturbation_from_args",
     "print_json",
     "refuse_overwrite",
     "run_exit",
+    "spec_from_args",
     "stop_note",
     "table",
     "verb_parser",
@@ -150,24 +153,6 @@ def add_experiment_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def perturbation_from_args(args: argparse.Namespace, rungs: int) -> Any:
-    """The drawn world of ``--seed`` for a run of ``rungs`` rungs climbed, or None."""
-    seed = getattr(args, "seed", None)
-    if seed is None:
-        return None
-    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
-
-    if getattr(args, "backend", "sim") != "sim":
-        raise ParameterError(
-            f"--seed {seed} with --backend {args.backend}",
-            "a seed perturbs the simulated world: drop --seed on the robot",
-        )
-    from sim.mjcf import scene_rungs  # noqa: PLC0415 (MuJoCo only when simulating)
-    from sim.perturb import draw  # noqa: PLC0415
-
-    return draw(seed, scene_rungs(rungs))
-
-
 def stop_note(summary: dict[str, Any]) -> str | None:
     """One line for stderr when a climb ended before its last lift (None otherwise)."""
     stop = summary.get("gait_stop")
@@ -204,41 +189,31 @@ def run_exit(summary: dict[str, Any], duration_s: float | None) -> tuple[str | N
     return None, 0
 
 
-def experiment_from_args(
-    args: argparse.Namespace, model: RobotModel
-) -> tuple[RobotModel, Any, Any, str]:
-    """(model, scenario, controller, reference) from the CLI arguments.
-
-    ``--set`` names a parameter of the controller or, in a climb, of the gait (GaitParams).
-    """
-    from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
+def spec_from_args(args: argparse.Namespace) -> RunSpec:
+    """The run description of ``sim`` or ``record``'s arguments (validated: a bad one raises
+    :class:`~asterisk_logs.errors.ParameterError` before any work)."""
     from asterisk_logs.errors import ParameterError  # noqa: PLC0415
-    from asterisk_logs.gait.climb import GaitParams  # noqa: PLC0415
-    from asterisk_logs.scenarios import prepare  # noqa: PLC0415
+    from asterisk_logs.run import RunSpec  # noqa: PLC0415
 
-    if getattr(args, "l", None) is not None:
-        if not 100.0 <= args.l <= 600.0:
-            raise ParameterError(f"--l {args.l} mm", "give a rung spacing of 100..600 mm")
-        model = model.with_ladder(rung_spacing_m=args.l / 1000.0)
-    if getattr(args, "duration", None) is not None and not args.duration > 0:
-        raise ParameterError(f"--duration {args.duration}", "give a positive number of seconds")
-    rungs = getattr(args, "rungs", None)
-    if rungs is not None and args.scenario != "climb":
-        raise ParameterError(
-            f"--rungs {rungs} with --scenario {args.scenario}",
-            "--rungs is the length of a climb: add --scenario climb, or drop --rungs",
-        )
-    overrides = parse_overrides(args.set)
-    gait_names = {d["name"] for d in GaitParams().describe()}
-    gait = {k: v for k, v in overrides.items() if k in gait_names and args.scenario == "climb"}
-    rest = {k: v for k, v in overrides.items() if k not in gait}
-    controller = make_controller(args.controller, model, rest)
-    scenario, runner = prepare(
-        args.scenario,
-        controller,
-        model.ladder.rung_spacing_m,
+    spacing = getattr(args, "l", None)
+    if spacing is not None and not 100.0 <= spacing <= 600.0:
+        raise ParameterError(f"--l {spacing} mm", "give a rung spacing of 100..600 mm")
+    options = {
+        "port": getattr(args, "port", None),
+        "baud": getattr(args, "baud", None),
+        "bus_config": getattr(args, "bus_config", None),
+        "torque_off": "true" if getattr(args, "torque_off", False) else None,
+    }
+    return RunSpec.from_settings(
+        args.set,
+        scenario=args.scenario,
+        controller=args.controller,
+        backend=getattr(args, "backend", "sim"),
+        backend_options={k: str(v) for k, v in options.items() if v is not None},
+        rungs=args.rungs,
+        rung_spacing_m=None if spacing is None else spacing / 1000.0,
         duration_s=args.duration,
-        rungs=3 if rungs is None else rungs,
-        gait_overrides=gait,
+        servo="realistic" if args.realistic else "ideal",
+        geometry=getattr(args, "geometry", None),
+        seed=getattr(args, "seed", None),
     )
-    return model, scenario, runner, args.controller

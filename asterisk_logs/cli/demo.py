@@ -46,20 +46,19 @@ def run(args: argparse.Namespace) -> int:
     """Run ``asterisk demo``."""
     from asterisk_logs.cli.common import check_output  # noqa: PLC0415
     from asterisk_logs.cli.progress import Progress, wanted  # noqa: PLC0415
-    from asterisk_logs.controllers import make_controller, parse_overrides  # noqa: PLC0415
+    from asterisk_logs.controllers import parse_overrides  # noqa: PLC0415
     from asterisk_logs.controllers.state import STATE_SLICES  # noqa: PLC0415
     from asterisk_logs.errors import ParameterError  # noqa: PLC0415
-    from asterisk_logs.geometry import default_model  # noqa: PLC0415
     from asterisk_logs.log.load import open_log  # noqa: PLC0415
-    from asterisk_logs.scenarios import make_scenario  # noqa: PLC0415
-    from recorder.record import record_sim  # noqa: PLC0415
+    from asterisk_logs.run import RunSpec  # noqa: PLC0415
+    from recorder.backends import record  # noqa: PLC0415
     from replay.output import write_replay_log  # noqa: PLC0415
     from replay.replay import load_inputs, replay  # noqa: PLC0415
     from replay.views import build_recording  # noqa: PLC0415
 
     overrides = parse_overrides([args.set])
-    model = default_model()
-    make_controller("proposed", model, overrides)  # a bad --set fails before any work
+    spec = RunSpec(scenario="paper-lift", controller="proposed")
+    spec.replace(overrides=overrides).build()  # a bad --set fails before any work
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out {out} is a file", "give a folder for the demo's files")
@@ -68,11 +67,10 @@ def run(args: argparse.Namespace) -> int:
         if path.parent.is_dir():
             check_output(path, args.force, "--out")
     out.mkdir(parents=True, exist_ok=True)
-    ctl = make_controller("proposed", model)
-    scenario = make_scenario("paper-lift", ctl, 0.3)
-    bar = Progress(f"1. recording {original.name}", scenario.ticks) if wanted(False) else None
+    run = spec.build()
+    bar = Progress(f"1. recording {original.name}", run.scenario.ticks) if wanted(False) else None
     try:
-        rec = record_sim(model, ctl, "proposed", scenario, original, progress=bar)
+        rec = record(spec, original, experiment=run, progress=bar)
     finally:
         if bar is not None:
             bar.close()

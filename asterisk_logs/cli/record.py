@@ -6,33 +6,21 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from asterisk_logs.cli.common import (
     add_experiment_options,
     add_geometry_option,
     add_set_option,
     check_output,
-    experiment_from_args,
-    model_from_args,
-    perturbation_from_args,
     print_json,
     run_exit,
+    spec_from_args,
     verb_parser,
 )
 from asterisk_logs.cli.progress import Progress, wanted
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.loop import TickEvent
 from asterisk_logs.scenarios import SCENARIOS
-
-if TYPE_CHECKING:
-    from collections.abc import Callable
-
-    from asterisk_logs.controllers.base import Controller
-    from asterisk_logs.geometry import RobotModel
-    from asterisk_logs.scenarios import Scenario
-    from recorder.record import RecordResult
-    from sim.perturb import Perturbation
 
 __all__ = ["register"]
 
@@ -102,12 +90,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk record``."""
     out = Path(args.out)
-    _check_args(args, out)
-    model, scenario, controller, _ = experiment_from_args(args, model_from_args(args))
-    world = perturbation_from_args(args, scenario.rungs)
+    note = _check_args(args, out)
+    from recorder.backends import check_options, record  # noqa: PLC0415
+
+    spec = spec_from_args(args)
+    check_options(spec)
+    if note is not None:
+        print(note, file=sys.stderr)
+    run = spec.build()
     progress = None
     if wanted(args.no_progress):
-        progress = Progress.for_scenario(f"recording {out.name}", scenario, controller)
+        progress = Progress.for_scenario(f"recording {out.name}", run.scenario, run.controller)
 
     live = None
     if args.view or args.view_save:
@@ -121,14 +114,20 @@ def run(args: argparse.Namespace) -> int:
             rec.save(args.view_save)
         else:
             stream_to_viewer(rec)  # the viewer serves on loopback only
-        live = LiveView(rec, model, run=out.stem)
+        live = LiveView(rec, run.model, run=out.stem)
     observers = [o for o in (progress, live) if o is not None]
 
     def observe(event: TickEvent) -> None:
         for o in observers:
             o(event)
 
-    result = _record(args, model, controller, scenario, out, observe if observers else None, world)
+    result = record(
+        spec,
+        out,
+        experiment=run,
+        flush_interval_s=args.flush_interval,
+        progress=observe if observers else None,
+    )
     if live is not None:
         live.flush()
         live.rec.flush()
@@ -151,18 +150,9 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
-#: Options that only one backend takes: option -> (attribute, backend).
-_BACKEND_ONLY = {
-    "--port": ("port", "dynamixel"),
-    "--baud": ("baud", "dynamixel"),
-    "--bus-config": ("bus_config", "dynamixel"),
-    "--realistic": ("realistic", "sim"),
-    "--torque-off": ("torque_off", "dynamixel"),
-}
-
-
-def _check_args(args: argparse.Namespace, out: Path) -> None:
-    """Refuse every bad or ignored argument before any work."""
+def _check_args(args: argparse.Namespace, out: Path) -> str | None:
+    """Refuse every bad or ignored argument before any work; the note to print when the
+    scenario was not given (after the run description is checked too)."""
     check_output(out, args.force, "--out")
     if args.view_save:
         if Path(args.view_save).resolve() == out.resolve():
@@ -170,12 +160,6 @@ def _check_args(args: argparse.Namespace, out: Path) -> None:
         check_output(Path(args.view_save), args.force, "--view-save", ".rrd")
     if args.view and args.view_save:
         raise ParameterError("--view and --view-save together", "give one of them")
-    for option, (attr, backend) in _BACKEND_ONLY.items():
-        if getattr(args, attr) not in (None, False) and args.backend != backend:
-            raise ParameterError(
-                f"{option} with --backend {args.backend}",
-                f"{option} is for --backend {backend}: drop it, or add --backend {backend}",
-            )
     if args.baud is not None:
         from asterisk_logs.dynamixel.table import baud_register  # noqa: PLC0415
 
@@ -186,61 +170,5 @@ def _check_args(args: argparse.Namespace, out: Path) -> None:
         )
     if args.scenario is None:
         args.scenario = "paper-lift"
-        print(
-            "note: no --scenario given: recording paper-lift (the paper's lift, IV-D)",
-            file=sys.stderr,
-        )
-
-
-def _record(  # noqa: PLR0917 (internal)
-    args: argparse.Namespace,
-    model: RobotModel,
-    controller: Controller,
-    scenario: Scenario,
-    out: Path,
-    progress: Callable[[TickEvent], None] | None,
-    world: Perturbation | None = None,
-) -> RecordResult:
-    """Record on the backend the arguments name."""
-    from recorder.record import record_sim  # noqa: PLC0415
-
-    if args.backend == "dynamixel":
-        import dataclasses  # noqa: PLC0415
-
-        from asterisk_logs.dynamixel.backend import DynamixelConfig, load_config  # noqa: PLC0415
-        from recorder.hardware import record_dynamixel  # noqa: PLC0415
-
-        if args.bus_config:
-            config = load_config(args.bus_config, port=args.port)
-        elif args.port:
-            config = DynamixelConfig(args.port)
-        else:
-            raise ParameterError("--backend dynamixel needs --port", "give the bus's serial port")
-        if args.baud:
-            config = dataclasses.replace(config, baud=args.baud)
-        if args.torque_off:
-            config = dataclasses.replace(config, torque_off=True)
-        return record_dynamixel(
-            model,
-            controller,
-            args.controller,
-            scenario,
-            config,
-            out,
-            geometry_path=args.geometry,
-            flush_interval_s=args.flush_interval,
-            progress=progress,
-        )
-    else:
-        return record_sim(
-            model,
-            controller,
-            args.controller,
-            scenario,
-            out,
-            realistic=args.realistic,
-            perturbation=world,
-            geometry_path=args.geometry,
-            flush_interval_s=args.flush_interval,
-            progress=progress,
-        )
+        return "note: no --scenario given: recording paper-lift (the paper's lift, IV-D)"
+    return None

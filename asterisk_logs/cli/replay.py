@@ -141,7 +141,7 @@ def _replay_with_bar(args: argparse.Namespace, overrides: dict[str, str]) -> Any
 def _resim(args: argparse.Namespace, overrides: dict[str, str]) -> dict[str, Any]:
     """``--mode resim``: a new simulated experiment, with a progress bar, and its report."""
     from replay.replay import build_controller, load_inputs  # noqa: PLC0415
-    from replay.resim import compare_resim, resimulate  # noqa: PLC0415
+    from replay.resim import compare_resim, resim_spec, resimulate  # noqa: PLC0415
 
     inputs = load_inputs(args.log)
     ctl = build_controller(inputs, args.controller, overrides)
@@ -155,8 +155,10 @@ def _resim(args: argparse.Namespace, overrides: dict[str, str]) -> dict[str, Any
         bars.append(Progress.for_scenario("resimulating", scenario, ctl))
         return bars[-1]
 
+    ref = args.controller or inputs.controller_ref
+    spec = resim_spec(inputs, ref, overrides)
     try:
-        rec = resimulate(inputs, ctl, args.controller or inputs.controller_ref, args.out, bar)
+        rec = resimulate(inputs, ctl, ref, args.out, bar, spec)
     finally:
         for b in bars:
             b.close()

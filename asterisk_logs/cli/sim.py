@@ -11,11 +11,9 @@ from asterisk_logs.cli.common import (
     add_experiment_options,
     add_geometry_option,
     add_set_option,
-    experiment_from_args,
-    model_from_args,
-    perturbation_from_args,
     print_json,
     run_exit,
+    spec_from_args,
     table,
     verb_parser,
 )
@@ -64,18 +62,20 @@ def run(args: argparse.Namespace) -> int:
     """Run ``asterisk sim``."""
     from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only for this verb)
 
-    model, scenario, runner, _ = experiment_from_args(args, model_from_args(args))
-    world = perturbation_from_args(args, scenario.rungs)
+    spec = spec_from_args(args)
+    run = spec.build()
     progress = None
     if wanted(args.no_progress):
-        progress = Progress.for_scenario(f"simulating {args.scenario}", scenario, runner)
+        progress = Progress.for_scenario(
+            f"simulating {args.scenario}", run.scenario, run.controller
+        )
     try:
         result = simulate(
-            model,
-            runner,
-            scenario,
-            realistic=args.realistic,
-            perturbation=world,
+            run.model,
+            run.controller,
+            run.scenario,
+            realistic=spec.servo == "realistic",
+            seed=spec.seed,
             observers=() if progress is None else (progress,),
         )
     finally:

@@ -254,7 +254,7 @@ class DynamixelBackend:
         self._read_slow()
         shape = (N_LEGS, N_JOINTS)
         return Reading(
-            t_ns=time.monotonic_ns() - self._t0,
+            t_ns=self.now_ns(),
             q=self._q.reshape(shape).copy(),
             dq=np.full(shape, np.nan),
             effort=self.effort.reshape(shape).copy(),
@@ -305,6 +305,10 @@ class DynamixelBackend:
             time.sleep(delay)
         else:
             self._next = time.monotonic_ns()  # overrun: start the next period now
+
+    def now_ns(self) -> int:
+        """Backend time [ns]: the monotonic clock since the backend opened the bus."""
+        return time.monotonic_ns() - self._t0
 
     def close(self) -> None:
         """Torque off (if configured) and close the port."""

@@ -20,6 +20,7 @@ WORK = (
     "asterisk_logs.cli.calibrate.calibrate",
     "recorder.record.record_sim",
     "recorder.hardware.record_dynamixel",
+    "recorder.backends.record",
     "sim.experiment.simulate",
     "replay.replay.replay",
     "replay.replay.load_inputs",

@@ -117,9 +117,9 @@ def test_record_without_a_scenario_says_so(
     args: argparse.Namespace = build_parser().parse_args(
         ["record", "--out", str(tmp_path / "x.mcap")]
     )
-    record_cli._check_args(args, tmp_path / "x.mcap")
+    note = record_cli._check_args(args, tmp_path / "x.mcap")
     assert args.scenario == "paper-lift"
-    assert "no --scenario given: recording paper-lift" in capsys.readouterr().err
+    assert note is not None and "no --scenario given: recording paper-lift" in note
 
 
 @pytest.mark.parametrize(
@@ -135,7 +135,17 @@ def test_help_says_what_is_written_and_whether_it_overwrites(
 
 
 class _Gait:
+    """What a GaitController declares (asterisk_logs.controllers.capabilities)."""
+
+    name = "fake"
+    stop_reason = None
+    roles = ()
+    gait = None
+    params = None
     rungs_climbed = 0
+
+    def drain_events(self) -> list[str]:
+        return []
 
 
 def test_the_climb_bar_counts_ticks_and_rungs_not_the_tick_budget() -> None:

@@ -1,0 +1,115 @@
+"""The backends a run can be recorded on, looked up by name, and :func:`record`, the one
+recording path from a :class:`~asterisk_logs.run.RunSpec` to a log.
+
+A new backend is one entry in :data:`BACKENDS`: a function that opens its
+:class:`~recorder.record.BackendRecording` for a spec (and refuses the spec's options it cannot
+take before anything moves).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from asterisk_logs.errors import ParameterError
+from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S
+from asterisk_logs.loop import Observer
+from asterisk_logs.run import Experiment, RunSpec
+from recorder.record import BackendRecording, RecordResult, record_run
+
+__all__ = ["BACKENDS", "BACKEND_OPTIONS", "check_options", "record"]
+
+
+def _open_sim(spec: RunSpec, experiment: Experiment) -> BackendRecording:
+    """The simulated robot, in the spec's servo model and (seed) perturbed world."""
+    # MuJoCo only when simulating.
+    from recorder.simulated import SimRecording  # noqa: PLC0415
+    from sim.mjcf import scene_rungs  # noqa: PLC0415
+    from sim.perturb import draw  # noqa: PLC0415
+
+    world = None if spec.seed is None else draw(spec.seed, scene_rungs(experiment.scenario.rungs))
+    realistic = spec.servo == "realistic"
+    return SimRecording(experiment.model, experiment.scenario, realistic, world)
+
+
+def _open_dynamixel(spec: RunSpec, experiment: Experiment) -> BackendRecording:
+    """The Dynamixel bus of the spec's port or bus config (baud, torque off)."""
+    from asterisk_logs.dynamixel.backend import DynamixelConfig, load_config  # noqa: PLC0415
+    from recorder.hardware import DynamixelRecording  # noqa: PLC0415
+
+    options = dict(spec.backend_options)
+    port = options.get("port")
+    if options.get("bus_config"):
+        config = load_config(options["bus_config"], port=port)
+    elif port:
+        config = DynamixelConfig(port)
+    else:
+        raise ParameterError("--backend dynamixel needs --port", "give the bus's serial port")
+    if options.get("baud"):
+        config = dataclasses.replace(config, baud=int(options["baud"]))
+    if options.get("torque_off") == "true":
+        config = dataclasses.replace(config, torque_off=True)
+    return DynamixelRecording(config, experiment.model)
+
+
+#: Backend name -> the function that opens its recording for a spec.
+BACKENDS: Mapping[str, Callable[[RunSpec, Experiment], BackendRecording]] = {
+    "sim": _open_sim,
+    "dynamixel": _open_dynamixel,
+}
+#: Backend name -> the options (``RunSpec.backend_options``) it takes; ``servo`` and ``seed``
+#: are the simulation's.
+BACKEND_OPTIONS: Mapping[str, frozenset[str]] = {
+    "sim": frozenset(),
+    "dynamixel": frozenset({"port", "baud", "bus_config", "torque_off"}),
+}
+
+
+def check_options(spec: RunSpec) -> None:
+    """Refuse a backend that is not in the table, and options the spec's backend does not take."""
+    if spec.backend not in BACKENDS:
+        raise ParameterError(
+            f"unknown backend {spec.backend!r}", f"choose one of {', '.join(BACKENDS)}"
+        )
+    if spec.backend != "sim" and spec.servo != "ideal":
+        raise ParameterError(
+            f"--{spec.servo} with --backend {spec.backend}",
+            f"--{spec.servo} is for --backend sim: drop it, or add --backend sim",
+        )
+    taken = BACKEND_OPTIONS[spec.backend]
+    for name, _ in spec.backend_options:
+        if name not in taken:
+            option = "--" + name.replace("_", "-")
+            owner = next((b for b, names in BACKEND_OPTIONS.items() if name in names), "?")
+            raise ParameterError(
+                f"{option} with --backend {spec.backend}",
+                f"{option} is for --backend {owner}: drop it, or add --backend {owner}",
+            )
+
+
+def record(
+    spec: RunSpec,
+    out: str | Path,
+    *,
+    experiment: Experiment | None = None,
+    flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
+    progress: Observer | None = None,
+) -> RecordResult:
+    """Run ``spec`` on its backend and write the log to ``out`` (``experiment``: the spec
+    already built, or one whose controller replaces the spec's, as resim's)."""
+    check_options(spec)
+    experiment = spec.build() if experiment is None else experiment
+    session = BACKENDS[spec.backend](spec, experiment)
+    return record_run(
+        session,
+        experiment.model,
+        experiment.controller,
+        spec.controller,
+        experiment.scenario,
+        out,
+        geometry_path=spec.geometry,
+        flush_interval_s=flush_interval_s,
+        progress=progress,
+        spec=spec,
+    )

@@ -1,0 +1,101 @@
+"""The simulated robot's part of a recording: MuJoCo backend, fall detector, ground truth."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.capabilities import gait_of
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.log import schema
+from asterisk_logs.log.writer import LogWriter
+from asterisk_logs.loop import RunOutcome, TickEvent
+from asterisk_logs.scenarios import Scenario
+from sim.backend import SimBackend
+from sim.experiment import SETTLE_S, FallDetector, settle_hanging
+from sim.mjcf import scene_for
+from sim.perturb import Perturbation
+from sim.servo import ServoModel
+
+__all__ = ["SimRecording"]
+
+
+class SimRecording:
+    """A recording on the simulated robot: it hangs still for :data:`SETTLE_S` first, a fall
+    ends the run, and the log gets the simulator's truth (/sim/contact_forces), the ``sim``
+    metadata record (servo model, settle time, a seeded world's draw) and the MJCF model."""
+
+    name = "sim"
+    topics = schema.SIM_TOPICS
+
+    def __init__(
+        self,
+        model: RobotModel,
+        scenario: Scenario,
+        realistic: bool = False,
+        perturbation: Perturbation | None = None,
+    ) -> None:
+        self.realistic = realistic
+        self.perturbation = perturbation
+        servo = ServoModel(model.stall_torque_nm, realistic=realistic)
+        self._backend = SimBackend(scene_for(model, servo, scenario.rungs, perturbation))
+        self.fall = FallDetector(self._backend, settle_hanging(self._backend, SETTLE_S))
+        self.truth = lambda: self.fall.last_truth
+
+    @property
+    def backend(self) -> SimBackend:
+        """The MuJoCo backend."""
+        return self._backend
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """The ``sim`` record."""
+        info = {"servo": "realistic" if self.realistic else "ideal", "settle_s": str(SETTLE_S)}
+        if self.perturbation is not None:
+            info["seed"] = str(self.perturbation.seed)
+            info["perturbation"] = self.perturbation.to_json()
+        return {"sim": info}
+
+    def attachments(self) -> list[tuple[str, str, bytes]]:
+        """The MJCF model simulated."""
+        return [("model.mjcf.xml", "application/xml", self._backend.mjcf.encode())]
+
+    def before_log(self, event: TickEvent) -> str | None:
+        """The tick's ground truth, then the fall check (the falling tick is logged too)."""
+        return self.fall(event)
+
+    def after_log(self, event: TickEvent, writer: LogWriter) -> str | None:
+        """Nothing more per tick."""
+        return None
+
+    def end_time_ns(self, outcome: RunOutcome, scenario: Scenario) -> int:
+        """The last tick's sim time."""
+        return (outcome.ticks - 1) * scenario.period_ns
+
+    def is_fault(self, reason: str) -> bool:
+        """A fall."""
+        return reason.startswith("fell")
+
+    def after_run(self, reason: str) -> None:
+        """Nothing: the simulation stops with the loop."""
+
+    def summary(self, outcome: RunOutcome, messages: int, controller: Controller) -> dict[str, Any]:
+        """Ticks, stop reason, the body's true rise, messages, fall; a climb's rungs and stop;
+        a seeded world's draw."""
+        truth = self.fall.last_truth
+        out: dict[str, Any] = {
+            "ticks": outcome.ticks,
+            "stop_reason": outcome.stop_reason,
+            "rise_m": None if truth is None else float(truth.body_pos[2]) - self.fall.z0,
+            "messages": messages,
+            "fell": self.is_fault(outcome.stop_reason or "finished"),
+        }
+        gait = gait_of(controller)
+        if gait is not None:  # a climb: how far it got, and why it stopped
+            out["rungs_climbed"] = int(gait.rungs_climbed)
+            out["gait_stop"] = gait.stop_reason
+        if self.perturbation is not None:
+            out["perturbation"] = self.perturbation.to_dict()
+        return out
+
+    def close(self) -> None:
+        """Nothing to release."""
