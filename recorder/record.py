@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any, Protocol, TypedDict, Unpack
 
 from asterisk_logs import __version__
 from asterisk_logs.backend import Backend
-from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.base import Controller, controller_record
 from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import kinematics
@@ -140,7 +140,6 @@ def run_metadata(
     backend: str, scenario: Scenario, controller: Controller, ref: str, seed: int
 ) -> dict[str, dict[str, str]]:
     """The metadata records of a run (schema, run, controller)."""
-    p = controller.params
     out: dict[str, dict[str, str]] = {
         "schema": {"version": schema.SCHEMA_VERSION, "name": "asterisk-logs"},
         "run": {
@@ -156,12 +155,7 @@ def run_metadata(
             "lift_end": str(scenario.lift_end),
             "rungs": str(scenario.rungs),
         },
-        "controller": {
-            "ref": ref,
-            "name": controller.name,
-            "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
-            "params": json.dumps(p.describe()),
-        },
+        "controller": controller_record(controller, ref),
     }
     gait = gait_of(controller)
     if gait is not None:  # the climbing gait: its parameters, roles; no d_move schedule

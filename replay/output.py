@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from asterisk_logs.controllers.base import controller_record
 from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.kinematics import kinematics
@@ -66,15 +67,7 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
         for name, meta in src.metadata.items():
             if name not in ("controller", "replay"):
                 writer.add_metadata(name, meta)
-        writer.add_metadata(
-            "controller",
-            {
-                "ref": str(result.report["controller"]),
-                "name": ctl.name,
-                "class": f"{type(ctl).__module__}:{type(ctl).__qualname__}",
-                "params": json.dumps(ctl.params.describe()),
-            },
-        )
+        writer.add_metadata("controller", controller_record(ctl, str(result.report["controller"])))
         writer.add_metadata(
             "replay",
             {

@@ -9,6 +9,7 @@ simulation and in replay. What it computed on the tick is exposed as a Controlle
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
@@ -23,6 +24,7 @@ __all__ = [
     "Controller",
     "ControllerParams",
     "ControllerState",
+    "controller_record",
     "param",
     "parse_overrides",
 ]
@@ -116,6 +118,18 @@ class ControllerParams:
             }
             for f in fields(self)
         ]
+
+
+def controller_record(controller: Controller, reference: str) -> dict[str, str]:
+    """The log's ``controller`` metadata record: the reference it was made from, its name and
+    class, its parameters (:meth:`ControllerParams.describe`, JSON)."""
+    cls = type(controller)
+    return {
+        "ref": reference,
+        "name": controller.name,
+        "class": f"{cls.__module__}:{cls.__qualname__}",
+        "params": json.dumps(controller.params.describe()),
+    }
 
 
 def parse_overrides(items: list[str]) -> dict[str, str]:
