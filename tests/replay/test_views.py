@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -140,3 +141,28 @@ def test_web_viewer_listens_on_localhost_only(lift_log: RecordResult) -> None:
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=30)
+
+
+def test_each_view_of_the_table_is_in_the_blueprint_and_events_keep_their_level(
+    lift_log: RecordResult, tmp_path: Path
+) -> None:
+    from replay.views import LEVELS, VIEWS, blueprint, build_recording  # noqa: PLC0415
+
+    log = open_log(lift_log.path)
+    rec, bp = build_recording([lift_log.path], [log])
+
+    def shown(node: Any) -> list[tuple[str, str]]:
+        if hasattr(node, "origin"):  # a view
+            return [(str(node.origin), str(node.name))]
+        return [v for child in node.contents for v in shown(child)]
+
+    assert shown(blueprint(["lift"]).root_container) == [(v.origin, v.title) for v in VIEWS]
+    rrd = tmp_path / "v.rrd"
+    rec.save(rrd, default_blueprint=bp)
+    levels: list[str] = []
+    for chunk in rr.chunk.RrdReader(str(rrd)).stream():
+        batch = chunk.to_record_batch()
+        if chunk.entity_path == "/events/lift" and "TextLog:level" in batch.schema.names:
+            levels += [v[0] for v in batch.column("TextLog:level").to_pylist()]
+    recorded = [LEVELS[int(v)] for v in log.frame("/events")["level"]]
+    assert levels == recorded and "INFO" in levels
