@@ -51,7 +51,7 @@ import numpy.typing as npt
 
 from asterisk_logs.errors import UnreachableError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, RobotModel
-from asterisk_logs.legmath import NORM_EPS, ON_AXIS_M, RANGE_TOL_RAD, TickKinematics
+from asterisk_logs.legmath import NORM_EPS, ON_AXIS_M, RANGE_TOL_RAD, LegChain, TickKinematics
 
 __all__ = [
     "FloatArray",
@@ -93,6 +93,17 @@ def _fk_terms(  # noqa: PLR0917 (flat formula arguments)
     a = l1 + l2 * c2 + l3 * c23
     b = l2 * s2 + l3 * s23
     return sp, cp, s2, c2, s23, c23, a, b
+
+
+def _place(  # noqa: PLR0917 (flat formula arguments)
+    sp: FloatArray, cp: FloatArray, a: FloatArray, b: FloatArray, j1_y: Any, j1_z: Any
+) -> FloatArray:
+    """Foot positions (..., 3) from the FK terms and the J1 positions of their legs."""
+    p = np.empty((*a.shape, 3))
+    p[..., 0] = b
+    p[..., 1] = j1_y + a * sp
+    p[..., 2] = j1_z + a * cp
+    return p
 
 
 def _supporting_terms(cp: Any, s23: Any, c23: Any, side: Any) -> tuple[Any, Any]:
@@ -211,7 +222,20 @@ class Kinematics:
         self._q_lo = tuple(self.q_min.tolist())
         self._q_hi = tuple(self.q_max.tolist())
         #: The same formulas on floats for one control tick (asterisk_logs.legmath).
-        self.tick = TickKinematics(self)
+        self.tick = TickKinematics(
+            LegChain(
+                phi=phi.tolist(),
+                j1_y=self.j1_y.tolist(),
+                j1_z=self.j1_z.tolist(),
+                hook_sides=self.hook_sides.tolist(),
+                q_min=self.q_min.tolist(),
+                q_max=self.q_max.tolist(),
+                l1=self.l1,
+                l2=self.l2,
+                l3=self.l3,
+                elbow=self.elbow,
+            )
+        )
 
     # ----------------------------------------------------------------- forward
     def _planar(self, q: FloatArray) -> tuple[FloatArray, ...]:
@@ -221,11 +245,7 @@ class Kinematics:
 
     def _foot(self, sp: FloatArray, cp: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
         """Foot positions (..., 6, 3) from the shared FK terms."""
-        p = np.empty((*a.shape, 3))
-        p[..., 0] = b
-        p[..., 1] = self.j1_y + a * sp
-        p[..., 2] = self.j1_z + a * cp
-        return p
+        return _place(sp, cp, a, b, self.j1_y, self.j1_z)
 
     def forward(self, q: FloatArray) -> FloatArray:
         """Foot (hook centre) positions (..., 6, 3) [m] in the body frame for joint angles q."""
@@ -238,11 +258,7 @@ class Kinematics:
         sp, cp, _, _, _, _, a, b = _fk_terms(
             self.phi[legs] + q[:, 0], q2, q2 + q[:, 2], self.l1, self.l2, self.l3
         )
-        out = np.empty((len(legs), 3))
-        out[:, 0] = b
-        out[:, 1] = self.j1_y[legs] + a * sp
-        out[:, 2] = self.j1_z[legs] + a * cp
-        return out
+        return _place(sp, cp, a, b, self.j1_y[legs], self.j1_z[legs])
 
     def joint_positions(self, q: FloatArray) -> FloatArray:
         """Positions of J1, J2, J3 and the foot, shape (..., 6, 4, 3) [m], for drawing the legs."""

@@ -15,13 +15,19 @@ Inputs must be finite (the controllers check it); ``math`` raises ``ValueError``
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 from math import acos, atan2, cos, pi, sin, sqrt
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from asterisk_logs.kinematics import Kinematics
-
-__all__ = ["NORM_EPS", "ON_AXIS_M", "RANGE_TOL_RAD", "Flat", "TickKinematics", "all_finite"]
+__all__ = [
+    "NORM_EPS",
+    "ON_AXIS_M",
+    "RANGE_TOL_RAD",
+    "Flat",
+    "LegChain",
+    "TickKinematics",
+    "all_finite",
+]
 
 #: One tick of a per-leg quantity, leg-major (module docstring).
 Flat = list[float]
@@ -35,8 +41,26 @@ RANGE_TOL_RAD = 1e-12
 NORM_EPS = 1e-12
 
 
+@dataclass(frozen=True)
+class LegChain:
+    """The six legs' kinematic constants as floats: per leg the mount angle φ [rad], the J1
+    position (y, z) [m] and the hook side (±1); the link lengths [m], the elbow sign and the
+    joint ranges (J1, J2, J3) [rad]. ``Kinematics`` builds it from a RobotModel."""
+
+    phi: Sequence[float]
+    j1_y: Sequence[float]
+    j1_z: Sequence[float]
+    hook_sides: Sequence[float]
+    q_min: Sequence[float]
+    q_max: Sequence[float]
+    l1: float
+    l2: float
+    l3: float
+    elbow: float
+
+
 class TickKinematics:
-    """Forward and inverse kinematics of one tick (6 legs) on floats, for one Kinematics."""
+    """Forward and inverse kinematics of one tick (6 legs) on floats, for one LegChain."""
 
     __slots__ = (
         "_c3_den",
@@ -52,18 +76,18 @@ class TickKinematics:
         "_tol_lo",
     )
 
-    def __init__(self, k: Kinematics) -> None:
+    def __init__(self, k: LegChain) -> None:
         self._legs = tuple(
             zip(
-                k.phi.tolist(),
-                k.j1_y.tolist(),
-                k.j1_z.tolist(),
-                k.hook_sides.tolist(),
+                (float(v) for v in k.phi),
+                (float(v) for v in k.j1_y),
+                (float(v) for v in k.j1_z),
+                (float(v) for v in k.hook_sides),
                 strict=True,
             )
         )
-        self._lo = tuple(k.q_min.tolist())
-        self._hi = tuple(k.q_max.tolist())
+        self._lo = tuple(float(v) for v in k.q_min)
+        self._hi = tuple(float(v) for v in k.q_max)
         self._tol_lo = tuple(v - RANGE_TOL_RAD for v in self._lo)
         self._tol_hi = tuple(v + RANGE_TOL_RAD for v in self._hi)
         self._l1, self._l2, self._l3 = k.l1, k.l2, k.l3
@@ -71,14 +95,29 @@ class TickKinematics:
         self._c3_num = (k.l2 * k.l2, k.l3 * k.l3)
         self._c3_den = 2.0 * k.l2 * k.l3
 
-    def forward(self, q: Flat) -> tuple[Flat, Flat]:
-        """Foot positions (18: x y z per leg) [m] and supporting directions (12: s_dx s_dz)."""
+    def forward(self, q: Flat, support: bool = True) -> tuple[Flat, Flat]:
+        """Foot positions (18: x y z per leg) [m] and supporting directions (12: s_dx s_dz;
+        empty without ``support``)."""
+        return self._forward(self._legs, q, support)
+
+    def feet(self, q: Flat) -> Flat:
+        """Foot positions (18) [m] only."""
+        return self._forward(self._legs, q, False)[0]
+
+    def foot(self, leg: int, q: Flat) -> Flat:
+        """Foot position (3) [m] of one leg from the 18 angles."""
+        return self._forward(self._legs[leg : leg + 1], q[3 * leg : 3 * leg + 3], False)[0]
+
+    def _forward(
+        self, legs: tuple[tuple[float, float, float, float], ...], q: Flat, with_support: bool
+    ) -> tuple[Flat, Flat]:
+        """The forward kinematics of ``legs`` at their angles ``q`` (3 per leg)."""
         l1, l2, l3 = self._l1, self._l2, self._l3
         feet: Flat = []
         support: Flat = []
         sin_, cos_, sqrt_, eps = sin, cos, sqrt, NORM_EPS  # locals in the hot loop
         for (phi, j1_y, j1_z, side), q1, q2, q3 in zip(
-            self._legs, q[0::3], q[1::3], q[2::3], strict=True
+            legs, q[0::3], q[1::3], q[2::3], strict=True
         ):
             psi = phi + q1
             sp, cp = sin_(psi), cos_(psi)
@@ -86,34 +125,13 @@ class TickKinematics:
             s23, c23 = sin_(q23), cos_(q23)
             a = l1 + l2 * cos_(q2) + l3 * c23
             feet += (l2 * sin_(q2) + l3 * s23, j1_y + a * sp, j1_z + a * cp)
-            fx = -s23
-            fz = -c23 * cp
-            norm = sqrt_(fx * fx + fz * fz)
-            scale = side / (norm if norm > eps else 1.0)
-            support += (fz * scale, -fx * scale)
+            if with_support:
+                fx = -s23
+                fz = -c23 * cp
+                norm = sqrt_(fx * fx + fz * fz)
+                scale = side / (norm if norm > eps else 1.0)
+                support += (fz * scale, -fx * scale)
         return feet, support
-
-    def feet(self, q: Flat) -> Flat:
-        """Foot positions (18) [m] only."""
-        l1, l2, l3 = self._l1, self._l2, self._l3
-        out: Flat = []
-        for (phi, j1_y, j1_z, _), q1, q2, q3 in zip(
-            self._legs, q[0::3], q[1::3], q[2::3], strict=True
-        ):
-            psi = phi + q1
-            q23 = q2 + q3
-            a = l1 + l2 * cos(q2) + l3 * cos(q23)
-            out += (l2 * sin(q2) + l3 * sin(q23), j1_y + a * sin(psi), j1_z + a * cos(psi))
-        return out
-
-    def foot(self, leg: int, q: Flat) -> Flat:
-        """Foot position (3) [m] of one leg from the 18 angles."""
-        phi, j1_y, j1_z, _ = self._legs[leg]
-        q1, q2, q3 = q[3 * leg : 3 * leg + 3]
-        psi = phi + q1
-        q23 = q2 + q3
-        a = self._l1 + self._l2 * cos(q2) + self._l3 * cos(q23)
-        return [self._l2 * sin(q2) + self._l3 * sin(q23), j1_y + a * sin(psi), j1_z + a * cos(psi)]
 
     def inverse(self, targets: Flat, q1_ref: Flat, planar: bool = False) -> tuple[Flat, Flat]:
         """Clamped joint angles (18) for foot targets (18), and per leg reachable (6: 1.0/0.0).

@@ -22,8 +22,10 @@ from asterisk_logs.controllers.measurement import (
     Update,
     force_margin_eq5,
     leg_sum,
+    tick_measurement,
+    tick_update,
 )
-from asterisk_logs.controllers.state import STATE_SIZE
+from asterisk_logs.controllers.state import STATE_SIZE, fill_states, state_values
 from asterisk_logs.errors import MeasurementError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
@@ -246,19 +248,19 @@ class FootSpaceController:
                     target[3 * leg : 3 * leg + 3] = tk.foot(leg, q_cmd)
         # E = √(e_x² + e_z²) written out (not hypot), so numpy gives the same bits.
         e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
-        values = [
-            *feet,
-            *target,
-            *e,
-            *q_cmd,
-            *support,
-            *e_mag,
-            *u.s_x,
-            *u.s_z,
-            *u.f_m,
-            *u.p_ave,
-            *reachable,
-        ]
+        values = state_values(
+            p=feet,
+            p_d=target,
+            e=e,
+            q_cmd=q_cmd,
+            s_d=support,
+            E=e_mag,
+            s_x=u.s_x,
+            s_z=u.s_z,
+            f_m=u.f_m,
+            p_ave=u.p_ave,
+            reachable=reachable,
+        )
         self._p_d_flat = target
         self._z_ref = z_ref
         self._tick += 1
@@ -328,50 +330,31 @@ class FootSpaceController:
         n = q.shape[0]
         if out is None:
             out = np.empty((n, STATE_SIZE + 2))
-        at = 0
         e_norm = np.sqrt(m.e_x * m.e_x + m.e_z * m.e_z)
-        for part in (p, target, e, sol.q, s_d, e_norm, u.s_x, u.s_z, u.f_m, u.p_ave, reachable):
-            width = int(np.prod(np.shape(part)[1:]))
-            out[:, at : at + width] = np.reshape(part, (n, width))
-            at += width
-        out[:, at] = u.e_zsum
-        out[:, at + 1] = z_ref
+        fill_states(
+            out[:, :STATE_SIZE],
+            p=p,
+            p_d=target,
+            e=e,
+            q_cmd=sol.q,
+            s_d=s_d,
+            E=e_norm,
+            s_x=u.s_x,
+            s_z=u.s_z,
+            f_m=u.f_m,
+            p_ave=u.p_ave,
+            reachable=reachable,
+        )
+        out[:, STATE_SIZE] = u.e_zsum
+        out[:, STATE_SIZE + 1] = z_ref
         return out
 
     def _numpy_update(  # noqa: PLR0917 (internal)
         self, feet: Flat, support: Flat, e: Flat, p_d: Flat, d_move: float, z_ref: float
     ) -> TickUpdate:
         """Run the overridable :meth:`update` on (6,) arrays and return its result as lists."""
-        p = np.array(feet).reshape(N_LEGS, 3)
-        err = np.array(e).reshape(N_LEGS, 3)
-        pd = np.array(p_d).reshape(N_LEGS, 3)
-        m = Measurement(
-            p_x=p[:, 0],
-            p_y=p[:, 1],
-            p_z=p[:, 2],
-            e_x=err[:, 0],
-            e_z=err[:, 2],
-            s_d=np.array(support).reshape(N_LEGS, 2),
-            p_dx=pd[:, 0],
-            p_dz=pd[:, 2],
-            p_x0=np.array(self._p_x0) if self._p_x0 else None,
-            since_reset=float(self._tick),
-        )
-        u = self.update(m, d_move, z_ref)
-
-        def flat(values: object, n: int = N_LEGS) -> Flat:
-            out: Flat = np.broadcast_to(np.asarray(values, dtype=np.float64), (n,)).tolist()
-            return out
-
-        return TickUpdate(
-            p_dx=flat(u.p_dx),
-            p_dz=flat(u.p_dz),
-            s_x=flat(u.s_x),
-            s_z=flat(u.s_z),
-            f_m=flat(u.f_m),
-            e_zsum=float(u.e_zsum),
-            p_ave=flat(np.asarray(u.p_ave, dtype=np.float64).reshape(4), 4),
-        )
+        m = tick_measurement(feet, support, e, p_d, self._p_x0, float(self._tick))
+        return tick_update(self.update(m, d_move, z_ref))
 
     # ------------------------------------------------------ shared pieces
     def group_average(

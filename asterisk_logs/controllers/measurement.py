@@ -11,7 +11,15 @@ import numpy as np
 
 from asterisk_logs.kinematics import BoolArray, FloatArray
 
-__all__ = ["Measurement", "TickUpdate", "Update", "force_margin_eq5", "leg_sum"]
+__all__ = [
+    "Measurement",
+    "TickUpdate",
+    "Update",
+    "force_margin_eq5",
+    "leg_sum",
+    "tick_measurement",
+    "tick_update",
+]
 
 
 def force_margin_eq5(s_z: FloatArray, e_x: FloatArray, r_sq: FloatArray | float) -> FloatArray:
@@ -90,3 +98,49 @@ def leg_sum(values: FloatArray, where: BoolArray | None = None) -> FloatArray:
         total = total + v[..., i]
     out: FloatArray = np.asarray(total)
     return out
+
+
+def tick_measurement(  # noqa: PLR0917 (one tick's measured values)
+    feet: list[float],
+    support: list[float],
+    e: list[float],
+    p_d: list[float],
+    p_x0: list[float] | None,
+    since_reset: float,
+) -> Measurement:
+    """One tick's flat lists (feet, errors and commands 18, supporting directions 12) as the
+    (6,) arrays of a :class:`Measurement`."""
+    p = np.array(feet).reshape(6, 3)
+    err = np.array(e).reshape(6, 3)
+    pd = np.array(p_d).reshape(6, 3)
+    return Measurement(
+        p_x=p[:, 0],
+        p_y=p[:, 1],
+        p_z=p[:, 2],
+        e_x=err[:, 0],
+        e_z=err[:, 2],
+        s_d=np.array(support).reshape(6, 2),
+        p_dx=pd[:, 0],
+        p_dz=pd[:, 2],
+        p_x0=np.array(p_x0) if p_x0 else None,
+        since_reset=since_reset,
+    )
+
+
+def tick_update(u: Update) -> TickUpdate:
+    """One tick's :class:`Update` as floats (an overridden method may return scalars: they
+    broadcast to the six legs)."""
+
+    def flat(values: object, n: int = 6) -> list[float]:
+        out: list[float] = np.broadcast_to(np.asarray(values, dtype=np.float64), (n,)).tolist()
+        return out
+
+    return TickUpdate(
+        p_dx=flat(u.p_dx),
+        p_dz=flat(u.p_dz),
+        s_x=flat(u.s_x),
+        s_z=flat(u.s_z),
+        f_m=flat(u.f_m),
+        e_zsum=float(u.e_zsum),
+        p_ave=flat(np.asarray(u.p_ave, dtype=np.float64).reshape(4), 4),
+    )

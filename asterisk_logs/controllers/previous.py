@@ -38,9 +38,9 @@ from asterisk_logs.controllers.proposed_params import (
     j1_hold_param,
 )
 from asterisk_logs.errors import ParameterError
-from asterisk_logs.lift import PREVIOUS_SPEED_M_S
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
+from asterisk_logs.lift import PREVIOUS_SPEED_M_S
 
 __all__ = ["PreviousParams", "ThreeLegController"]
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import operator
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
@@ -43,45 +43,6 @@ STEP_METHODS = (
 )
 
 
-class _Constants:
-    """0-d float64 copies of the parameters: numpy combines them with (6,) arrays faster than
-    Python floats, with the same values."""
-
-    __slots__ = (
-        "K1x",
-        "K1z",
-        "K2x",
-        "K2z",
-        "K3x",
-        "K3z",
-        "b2",
-        "b_span",
-        "body_distance",
-        "one",
-        "r",
-        "r_sq",
-        "source",
-        "zero",
-    )
-
-    def __init__(self, p: ProposedParams, body_distance_m: float) -> None:
-        self.source = p
-        self.K1x, self.K1z = _c(p.K1x), _c(p.K1z)
-        self.K2x, self.K2z = _c(p.K2x), _c(p.K2z)
-        self.K3x, self.K3z = _c(p.K3x), _c(p.K3z)
-        self.b2 = _c(p.b2)
-        self.b_span = _c(p.b1 - p.b2)
-        self.r = _c(p.r)
-        self.r_sq = _c(p.r * p.r)
-        self.zero = _c(0.0)
-        self.one = _c(1.0)
-        self.body_distance = _c(body_distance_m)
-
-
-def _c(value: float) -> FloatArray:
-    return np.array(value, dtype=np.float64)
-
-
 class ForceDistributionController(FootSpaceController):
     """Proposed method: select supporting legs from foot directions, share load by force margin."""
 
@@ -91,13 +52,11 @@ class ForceDistributionController(FootSpaceController):
     def __init__(self, model: RobotModel, params: ProposedParams | None = None) -> None:
         super().__init__(model, params or ProposedParams())
         self.p: ProposedParams = self._params  # type: ignore[assignment]
-        self._consts = _Constants(self.p, self.body_distance_m)
         cls = type(self)
         self._transcribed = all(
             getattr(cls, n) is getattr(ForceDistributionController, n) for n in STEP_METHODS
         )
         self._sign_f = [(f > 0.0) - (f < 0.0) for f in self.f_x_leg.tolist()]
-        self._fused_consts: tuple[Any, ...] = _float_params(self.p)
         self._group_index = [np.array(legs) for legs in self._group_legs]
         self._leg_groups = self._leg_group.tolist()
 
@@ -106,21 +65,14 @@ class ForceDistributionController(FootSpaceController):
         """``d_ramp`` and ``x_follow`` use the feet's x at the start."""
         return self.p.d_ramp > 0 or bool(self.p.x_follow)
 
-    def _constants(self) -> _Constants:
-        """The 0-d parameter copies, rebuilt if ``p`` or the body distance was replaced."""
-        c = self._consts
-        if c.source is not self.p or float(c.body_distance) != self.body_distance_m:
-            c = self._consts = _Constants(self.p, self.body_distance_m)
-        return c
-
     def support_flags(self, s_d: FloatArray) -> tuple[FloatArray, FloatArray]:
         """IV-B step 4: s_x = 1 where s_dx has the sign of the leg's rung force; s_z ramps (Fig. 6).
 
         Elementwise: ``s_d`` may have leading dimensions (..., 6, 2).
         """
-        c = self._constants()
+        p = self.p
         s_x = (np.sign(s_d[..., 0]) == np.sign(self.f_x_leg)).astype(np.float64)
-        if self.p.x_fallback:
+        if p.x_fallback:
             # A group with no x-supporting leg: its best-aligned legs support x (x_fallback).
             flat = s_x.reshape(-1, s_x.shape[-1])
             score = (s_d[..., 0] * np.sign(self.f_x_leg)).reshape(flat.shape)
@@ -130,15 +82,15 @@ class ForceDistributionController(FootSpaceController):
                     sc = score[rows][:, legs]
                     pick = sc >= sc.max(axis=-1, keepdims=True) - X_FALLBACK_TIE
                     flat[rows[:, None], legs[None, :]] = np.where(pick, 1.0, 0.0)
-        s_z = s_d[..., 1] - c.b2
-        s_z /= c.b_span
-        np.maximum(s_z, c.zero, out=s_z)  # clip to [0, 1]
-        np.minimum(s_z, c.one, out=s_z)
+        s_z = s_d[..., 1] - p.b2
+        s_z /= p.b1 - p.b2
+        np.maximum(s_z, 0.0, out=s_z)  # clip to [0, 1]
+        np.minimum(s_z, 1.0, out=s_z)
         return s_x, s_z
 
     def force_margin(self, s_z: FloatArray, e_x: FloatArray) -> FloatArray:
         """Eq. (5): f_m = s_z √(r² − e_x²), 0 once |e_x| reaches r (elementwise, any shape)."""
-        return force_margin_eq5(s_z, e_x, self._constants().r_sq)
+        return force_margin_eq5(s_z, e_x, self.p.r * self.p.r)
 
     def load_sum(self, e_z: FloatArray, s_z: FloatArray) -> FloatArray:
         """Step 5: e_zsum, the vertical load signal of the whole robot (all legs' e_z)."""
@@ -166,8 +118,8 @@ class ForceDistributionController(FootSpaceController):
         d_move: FloatArray | float,
     ) -> FloatArray:
         """Eq. (6) for legs with s_z > 0, eq. (7) for the others (any leading dims)."""
-        c = self._constants()
-        support = s_z > c.zero
+        p = self.p
+        support = s_z > 0.0
         total = leg_sum(f_m, support)[..., None]
         count = np.count_nonzero(support, axis=-1)[..., None]
         # Every supporting leg at its error limit (total = 0): share the load equally.
@@ -177,14 +129,14 @@ class ForceDistributionController(FootSpaceController):
         # eq6 = p_dz + d_move + K1z (share e_zsum - e_z)
         eq6 = share * np.asarray(e_zsum)[..., None]
         eq6 -= m.e_z
-        eq6 *= c.K1z
+        eq6 *= p.K1z
         eq6 += base
         # eq7 = p_dz + d_move + K2z (0 - e_z) + K3z (p_ave_z - p_z)
-        eq7 = np.subtract(c.zero, m.e_z)
-        eq7 *= c.K2z
+        eq7 = np.subtract(0.0, m.e_z)
+        eq7 *= p.K2z
         eq7 += base
         ave = p_ave_z - m.p_z
-        ave *= c.K3z
+        ave *= p.K3z
         eq7 += ave
         return np.where(support, eq6, eq7)
 
@@ -192,32 +144,32 @@ class ForceDistributionController(FootSpaceController):
         """Eq. (8) for legs with s_x = 1 (limited to an error of r: ``x_limit``; its target
         ramped from the start to d: ``d_ramp``), eq. (9) for the others (a horizontal U's foot
         following the supporting legs' displacement: ``x_follow``)."""
-        c = self._constants()
-        d: FloatArray = c.body_distance
-        ramp, x0 = self.p.d_ramp, m.p_x0
+        p = self.p
+        d: FloatArray | float = self.body_distance_m
+        ramp, x0 = p.d_ramp, m.p_x0
         if ramp > 0 and x0 is not None:
             frac = np.asarray(m.since_reset / ramp)[..., None]
             d = np.where(frac >= 1.0, d, x0 + (d - x0) * frac)
-        if self.p.x_follow and x0 is not None:
+        if p.x_follow and x0 is not None:
             _, moved = self.group_average(m.p_x - x0, s_x)
             horizontal = np.abs(m.s_d[..., 0]) >= HORIZONTAL_U
             p_ave_x = np.where(horizontal, x0 + moved, p_ave_x)
         # eq8 = p_dx + K1x (d - p_x)
         eq8 = np.subtract(d, m.p_x)
-        eq8 *= c.K1x
+        eq8 *= p.K1x
         eq8 += m.p_dx
-        if self.p.x_limit:
+        if p.x_limit:
             # |eq8 - p_x| <= max(r, |e_x|): the error grows no farther than r.
-            bound = np.maximum(np.abs(m.e_x), c.r)
+            bound = np.maximum(np.abs(m.e_x), p.r)
             eq8 = m.p_x + np.clip(eq8 - m.p_x, -bound, bound)
         # eq9 = p_dx + K2x (0 - e_x) + K3x (p_ave_x - p_x)
-        eq9 = np.subtract(c.zero, m.e_x)
-        eq9 *= c.K2x
+        eq9 = np.subtract(0.0, m.e_x)
+        eq9 *= p.K2x
         eq9 += m.p_dx
         ave = p_ave_x - m.p_x
-        ave *= c.K3x
+        ave *= p.K3x
         eq9 += ave
-        return np.where(s_x > c.zero, eq8, eq9)
+        return np.where(s_x > 0.0, eq8, eq9)
 
     def update(
         self, m: Measurement, d_move: FloatArray | float, z_ref: FloatArray | float
@@ -280,10 +232,8 @@ class ForceDistributionController(FootSpaceController):
         if not self._transcribed:
             return None
         p = self.p
-        consts = self._fused_consts
-        if consts[0] is not p:
-            consts = self._fused_consts = _float_params(p)
-        _, b2, b_span, r_sq, k1z, k2z, k3z, k1x, k2x, k3x = consts
+        b2, b_span, r_sq = p.b2, p.b1 - p.b2, p.r * p.r
+        k1z, k2z, k3z, k1x, k2x, k3x = p.K1z, p.K2z, p.K3z, p.K1x, p.K2x, p.K3x
         p_x, p_z = feet[0::3], feet[2::3]
         e_x, e_z = e[0::3], e[2::3]
         s_x: list[float] = []
@@ -357,8 +307,3 @@ class ForceDistributionController(FootSpaceController):
             e_zsum=e_zsum,
             p_ave=[ave_x[0], ave_z[0], ave_x[1], ave_z[1]],
         )
-
-
-def _float_params(p: ProposedParams) -> tuple[Any, ...]:
-    """The parameters as plain floats for the fused update, tagged with their source."""
-    return (p, p.b2, p.b1 - p.b2, p.r * p.r, p.K1z, p.K2z, p.K3z, p.K1x, p.K2x, p.K3x)

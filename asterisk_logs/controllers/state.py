@@ -7,13 +7,22 @@ recorder's fixed-layout message and the loader's column names.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from asterisk_logs.kinematics import BoolArray, FloatArray
 
-__all__ = ["STATE_LAYOUT", "STATE_SIZE", "STATE_SLICES", "ControllerState"]
+__all__ = [
+    "STATE_LAYOUT",
+    "STATE_SIZE",
+    "STATE_SLICES",
+    "ControllerState",
+    "fill_states",
+    "state_values",
+]
 
 #: (name, shape) of the per-leg arrays in :attr:`ControllerState.values`, in buffer order.
 STATE_LAYOUT: tuple[tuple[str, tuple[int, ...]], ...] = (
@@ -46,6 +55,37 @@ _AT = _offsets()
 STATE_SIZE = max(stop for _, stop, _ in _AT.values())
 #: Where each field of :data:`STATE_LAYOUT` sits in a buffer: ``values[STATE_SLICES["q_cmd"]]``.
 STATE_SLICES: dict[str, slice] = {name: slice(a, b) for name, (a, b, _) in _AT.items()}
+
+
+def state_values(
+    *,
+    p: Sequence[float],
+    p_d: Sequence[float],
+    e: Sequence[float],
+    q_cmd: Sequence[float],
+    s_d: Sequence[float],
+    E: Sequence[float],
+    s_x: Sequence[float],
+    s_z: Sequence[float],
+    f_m: Sequence[float],
+    p_ave: Sequence[float],
+    reachable: Sequence[float],
+) -> list[float]:
+    """One tick's state buffer as a flat list, from its fields by name (each flat, leg-major),
+    in :data:`STATE_LAYOUT` order (the parameters' order; a test holds them equal)."""
+    return [*p, *p_d, *e, *q_cmd, *s_d, *E, *s_x, *s_z, *f_m, *p_ave, *reachable]
+
+
+def fill_states(out: FloatArray, **fields: ArrayLike) -> FloatArray:
+    """Many ticks' state buffers: ``out[:, STATE_SLICES[name]]`` from each field (T, ...) by
+    name, every field of :data:`STATE_LAYOUT` given; returns ``out``."""
+    missing = [name for name, _ in STATE_LAYOUT if name not in fields]
+    if missing or len(fields) != len(STATE_LAYOUT):
+        raise ValueError(f"fill_states needs exactly the fields {[n for n, _ in STATE_LAYOUT]}")
+    n = out.shape[0]
+    for name, _ in STATE_LAYOUT:
+        out[:, STATE_SLICES[name]] = np.reshape(fields[name], (n, -1))
+    return out
 
 
 def _view(values: FloatArray, name: str) -> FloatArray:

@@ -56,3 +56,24 @@ def test_the_lift_is_defined_once(model: RobotModel) -> None:
     step = lift.lift_step_m(make_controller("previous", model))
     assert step == -params.PREVIOUS_SPEED_M_S * (17_600_000 * 1e-9)
     assert lift.lift_step_m(make_controller("proposed", model)) == lift.LIFT_STEP_M
+
+
+def test_the_state_builders_follow_the_layout() -> None:
+    import inspect  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    from asterisk_logs.controllers.state import (  # noqa: PLC0415
+        STATE_LAYOUT,
+        STATE_SIZE,
+        fill_states,
+        state_values,
+    )
+
+    names = [name for name, _ in STATE_LAYOUT]
+    assert list(inspect.signature(state_values).parameters) == names
+    sizes = {name: int(np.prod(shape)) for name, shape in STATE_LAYOUT}
+    fields = {name: [float(i)] * sizes[name] for i, name in enumerate(names)}
+    flat = state_values(**fields)
+    block = fill_states(np.empty((1, STATE_SIZE)), **{k: [v] for k, v in fields.items()})
+    assert block[0].tolist() == flat == [v for name in names for v in fields[name]]
