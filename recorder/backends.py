@@ -9,10 +9,11 @@ take before anything moves).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from asterisk_logs.errors import ParameterError
+from asterisk_logs.log.channels import TickChannel
 from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S
 from asterisk_logs.loop import Observer
 from asterisk_logs.run import Experiment, RunSpec
@@ -53,14 +54,14 @@ def _open_dynamixel(spec: RunSpec, experiment: Experiment) -> BackendRecording:
     return DynamixelRecording(config, experiment.model)
 
 
-#: Backend name -> the function that opens its recording for a spec.
-BACKENDS: Mapping[str, Callable[[RunSpec, Experiment], BackendRecording]] = {
+#: Backend name -> the function (or class) that opens its recording for a spec.
+BACKENDS: dict[str, Callable[[RunSpec, Experiment], BackendRecording]] = {
     "sim": _open_sim,
     "dynamixel": _open_dynamixel,
 }
 #: Backend name -> the options (``RunSpec.backend_options``) it takes; ``servo`` and ``seed``
 #: are the simulation's.
-BACKEND_OPTIONS: Mapping[str, frozenset[str]] = {
+BACKEND_OPTIONS: dict[str, frozenset[str]] = {
     "sim": frozenset(),
     "dynamixel": frozenset({"port", "baud", "bus_config", "torque_off"}),
 }
@@ -77,7 +78,7 @@ def check_options(spec: RunSpec) -> None:
             f"--{spec.servo} with --backend {spec.backend}",
             f"--{spec.servo} is for --backend sim: drop it, or add --backend sim",
         )
-    taken = BACKEND_OPTIONS[spec.backend]
+    taken = BACKEND_OPTIONS.get(spec.backend, frozenset())
     for name, _ in spec.backend_options:
         if name not in taken:
             option = "--" + name.replace("_", "-")
@@ -95,9 +96,11 @@ def record(
     experiment: Experiment | None = None,
     flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
     progress: Observer | None = None,
+    channels: Sequence[TickChannel] = (),
 ) -> RecordResult:
     """Run ``spec`` on its backend and write the log to ``out`` (``experiment``: the spec
-    already built, or one whose controller replaces the spec's, as resim's)."""
+    already built, or one whose controller replaces the spec's, as resim's; ``channels``:
+    channels declared besides the format's own)."""
     check_options(spec)
     experiment = spec.build() if experiment is None else experiment
     session = BACKENDS[spec.backend](spec, experiment)
@@ -112,4 +115,5 @@ def record(
         flush_interval_s=flush_interval_s,
         progress=progress,
         spec=spec,
+        channels=channels,
     )

@@ -24,7 +24,7 @@ from asterisk_logs.log.encode import stamp
 from asterisk_logs.log.writer import LogWriter
 from asterisk_logs.loop import RunOutcome, TickEvent
 from asterisk_logs.scenarios import Scenario
-from recorder.record import RecordOptions, RecordResult, record_run
+from recorder.record import BaseRecording, RecordOptions, RecordResult, record_run
 
 __all__ = ["DynamixelRecording", "SafetyMonitor", "record_dynamixel"]
 
@@ -67,14 +67,13 @@ def _bus_stats(backend: DynamixelBackend, t_ns: int) -> bytes:
     )
 
 
-class DynamixelRecording:
+class DynamixelRecording(BaseRecording):
     """A recording on the Dynamixel bus: /bus/stats every tick, the safety monitor, the
     ``dynamixel`` metadata record; after a safe stop the last commands are held for
     ``hold_s`` before the backend closes."""
 
     name = "dynamixel"
     topics = schema.HARDWARE_TOPICS
-    truth = None
 
     def __init__(
         self,
@@ -85,13 +84,8 @@ class DynamixelRecording:
     ) -> None:
         self.config = config
         self.hold_s = hold_s
-        self._backend = DynamixelBackend(config, model)
-        self.safety = SafetyMonitor(self._backend, max_failures)
-
-    @property
-    def backend(self) -> DynamixelBackend:
-        """The bus."""
-        return self._backend
+        self.backend = self.bus = DynamixelBackend(config, model)
+        self.safety = SafetyMonitor(self.bus, max_failures)
 
     def metadata(self) -> dict[str, dict[str, str]]:
         """The ``dynamixel`` record: port, baud, ids, return delay, the clock's start."""
@@ -106,23 +100,15 @@ class DynamixelRecording:
             }
         }
 
-    def attachments(self) -> list[tuple[str, str, bytes]]:
-        """None besides the geometry."""
-        return []
-
-    def before_log(self, event: TickEvent) -> str | None:
-        """Nothing before the tick is logged."""
-        return None
-
     def after_log(self, event: TickEvent, writer: LogWriter) -> str | None:
         """The bus statistics of the tick, then the safety check."""
         t_ns = event.reading.t_ns
-        writer.write("/bus/stats", t_ns, _bus_stats(self._backend, t_ns))
+        writer.write("/bus/stats", t_ns, _bus_stats(self.bus, t_ns))
         return self.safety(event)
 
     def end_time_ns(self, outcome: RunOutcome, scenario: Scenario) -> int:
         """Now, on the backend's clock."""
-        return self._backend.now_ns()
+        return self.bus.now_ns()
 
     def is_fault(self, reason: str) -> bool:
         """A safe stop."""
@@ -132,7 +118,7 @@ class DynamixelRecording:
         """After a safe stop, hold the last commands for ``hold_s``."""
         if not self.is_fault(reason):
             return
-        b = self._backend
+        b = self.bus
         deadline = time.monotonic() + self.hold_s
         while time.monotonic() < deadline:
             b.write(b.last_sent)
@@ -144,7 +130,7 @@ class DynamixelRecording:
 
     def close(self) -> None:
         """Hold or release the servos as configured, free the port."""
-        self._backend.close()
+        self.bus.close()
 
 
 def record_dynamixel(  # noqa: PLR0917 (the recording's settings)

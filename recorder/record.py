@@ -12,17 +12,11 @@ SIGKILL can lose.
 from __future__ import annotations
 
 import json
-import os
-import signal
-import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
-from types import FrameType
 from typing import TYPE_CHECKING, Any, Protocol, TypedDict, Unpack
 
 from asterisk_logs import __version__
@@ -32,6 +26,7 @@ from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import kinematics
 from asterisk_logs.log import schema
+from asterisk_logs.log.channels import TickChannel
 from asterisk_logs.log.encode import (
     ERROR,
     IDENTITY_POSE,
@@ -47,12 +42,14 @@ from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S, LogWriter
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
 from asterisk_logs.run import RUN_SPEC_RECORD, RunSpec
 from asterisk_logs.scenarios import Scenario
+from recorder.signals import STALL_S, stop_on_signals
 
 if TYPE_CHECKING:
     from sim.perturb import Perturbation
 
 __all__ = [
     "BackendRecording",
+    "BaseRecording",
     "LogObserver",
     "RecordOptions",
     "RecordResult",
@@ -60,10 +57,6 @@ __all__ = [
     "record_sim",
     "run_metadata",
 ]
-
-#: Time a run has after SIGINT/SIGTERM to reach its next tick before the watchdog finishes the
-#: log [s]: a tick is 17.6 ms, so this is a controller stalled in its step.
-STALL_S = 2.0
 
 
 class LogObserver:
@@ -80,8 +73,11 @@ class LogObserver:
         scenario: Scenario,
         truth: Callable[[], Any] | None = None,
         controller: Controller | None = None,
+        channels: Sequence[TickChannel] = (),
     ) -> None:
         self.writer = writer
+        #: Declared channels written after the format's own (:mod:`asterisk_logs.log.channels`).
+        self.channels = tuple(channels)
         self.backend = backend
         self.scenario = scenario
         #: The controller whose gait events (``drain_events``) go to /events.
@@ -132,6 +128,10 @@ class LogObserver:
         else:
             pos, quat = IDENTITY_POSE
         w.write("/tf", t, self._tf.encode(t, r.q, pos, quat))
+        for channel in self.channels:
+            payload = channel.encode(event)
+            if payload is not None:
+                w.write(channel.topic, t, payload)
         w.tick_done()
         return None
 
@@ -190,48 +190,6 @@ def geometry_file_bytes(path: str | None) -> bytes:
     return resources.files("asterisk_logs").joinpath("data/asterisk.toml").read_bytes()
 
 
-@contextmanager
-def stop_on_signals(
-    finish: Callable[[str], None] | None = None, stall_s: float = STALL_S
-) -> Iterator[Callable[[TickEvent], str | None]]:
-    """An observer that stops the run at the next tick after SIGINT or SIGTERM.
-
-    ``finish(reason)`` finishes the log from a watchdog thread when the run has not stopped
-    ``stall_s`` after the signal (a stalled controller); the process then exits.
-    """
-    received: list[str] = []
-    running = threading.Event()
-    running.set()
-
-    def watchdog(signum: int) -> None:
-        if not running.is_set() or finish is None:
-            return
-        name = signal.Signals(signum).name
-        reason = f"stopped by {name}; the controller did not return from its step in {stall_s} s"
-        finish(reason)
-        print(f"error: {reason}; the log was finished", file=sys.stderr, flush=True)
-        os._exit(128 + signum)  # the main thread is stuck in the controller: end the process
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        if not received:
-            timer = threading.Timer(stall_s, watchdog, (signum,))
-            timer.daemon = True
-            timer.start()
-        received.append(signal.Signals(signum).name)
-
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def observer(event: TickEvent) -> str | None:
-        return f"stopped by {received[0]}" if received else None
-
-    try:
-        yield observer
-    finally:
-        running.clear()
-        for s, h in old.items():
-            signal.signal(s, h)
-
-
 @dataclass(frozen=True)
 class RecordResult:
     """A finished recording."""
@@ -248,11 +206,13 @@ class BackendRecording(Protocol):
     The recording path (:func:`record_run`) is the same for every backend; what differs is here:
     the backend driven, the channels it has, its metadata records and attachments, the checks
     before and after each tick is logged, the time of the end note, what happens after a fault
-    and the summary.
+    and the summary. :class:`BaseRecording` has a default for each.
     """
 
-    #: The backend's name in the logs' ``run.backend``.
-    name: str
+    @property
+    def name(self) -> str:
+        """The backend's name in the logs' ``run.backend``."""
+        ...
 
     @property
     def topics(self) -> tuple[str, ...]:
@@ -306,6 +266,54 @@ class BackendRecording(Protocol):
         ...
 
 
+class BaseRecording:
+    """Defaults of every :class:`BackendRecording` hook: a subclass sets ``name`` and
+    ``backend`` and overrides what its backend does differently."""
+
+    name = "robot"
+    #: The channels every backend has (no truth, no bus statistics).
+    topics: tuple[str, ...] = tuple(
+        t for t in schema.TOPICS if t not in ("/sim/contact_forces", "/bus/stats")
+    )
+    truth: Callable[[], Any] | None = None
+    backend: Backend
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """No records of its own."""
+        return {}
+
+    def attachments(self) -> list[tuple[str, str, bytes]]:
+        """No attachments of its own."""
+        return []
+
+    def before_log(self, event: TickEvent) -> str | None:
+        """Nothing before the tick is logged."""
+        return None
+
+    def after_log(self, event: TickEvent, writer: LogWriter) -> str | None:
+        """Nothing after the tick is logged."""
+        return None
+
+    def end_time_ns(self, outcome: RunOutcome, scenario: Scenario) -> int:
+        """The last tick's time on the scenario's clock."""
+        return (outcome.ticks - 1) * scenario.period_ns
+
+    def is_fault(self, reason: str) -> bool:
+        """No stop reason is a fault."""
+        return False
+
+    def after_run(self, reason: str) -> None:
+        """Nothing once the loop stopped."""
+
+    def summary(self, outcome: RunOutcome, messages: int, controller: Controller) -> dict[str, Any]:
+        """Ticks and stop reason."""
+        return {"ticks": outcome.ticks, "stop_reason": outcome.stop_reason}
+
+    def close(self) -> None:
+        """Close the backend."""
+        self.backend.close()
+
+
 def record_run(  # noqa: PLR0917 (what a recording is made of)
     session: BackendRecording,
     model: RobotModel,
@@ -318,9 +326,11 @@ def record_run(  # noqa: PLR0917 (what a recording is made of)
     flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S,
     progress: Observer | None = None,
     spec: RunSpec | None = None,
+    channels: Sequence[TickChannel] = (),
 ) -> RecordResult:
     """Run ``scenario`` on ``session``'s backend and write its log to ``out`` (module
-    docstring); ``spec``: the run's description, kept in the ``run_spec`` metadata record."""
+    docstring); ``spec``: the run's description, kept in the ``run_spec`` metadata record;
+    ``channels``: channels declared besides the format's own, written every tick."""
     try:
         with LogWriter(out, topics=session.topics, flush_interval_s=flush_interval_s) as writer:
             records = run_metadata(session.name, scenario, controller, controller_ref, 0)
@@ -334,7 +344,11 @@ def record_run(  # noqa: PLR0917 (what a recording is made of)
                 writer.add_attachment(name, media_type, blob, 0)
             if spec is not None:
                 writer.add_metadata(RUN_SPEC_RECORD, spec.metadata())
-            log = LogObserver(writer, session.backend, model, scenario, session.truth, controller)
+            for channel in channels:
+                writer.add_channel(channel.topic, channel.schema_name, channel.msgdef.encode())
+            log = LogObserver(
+                writer, session.backend, model, scenario, session.truth, controller, channels
+            )
             log.note(0, INFO, f"start: {scenario.name} with {controller_ref} ({session.name})")
             writer.flush()
 
@@ -374,6 +388,7 @@ class RecordOptions(TypedDict, total=False):
     flush_interval_s: float
     progress: Observer | None
     spec: RunSpec | None
+    channels: Sequence[TickChannel]
 
 
 def record_sim(

@@ -8,9 +8,9 @@ from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.log import schema
-from asterisk_logs.log.writer import LogWriter
 from asterisk_logs.loop import RunOutcome, TickEvent
 from asterisk_logs.scenarios import Scenario
+from recorder.record import BaseRecording
 from sim.backend import SimBackend
 from sim.experiment import SETTLE_S, FallDetector, settle_hanging
 from sim.mjcf import scene_for
@@ -20,7 +20,7 @@ from sim.servo import ServoModel
 __all__ = ["SimRecording"]
 
 
-class SimRecording:
+class SimRecording(BaseRecording):
     """A recording on the simulated robot: it hangs still for :data:`SETTLE_S` first, a fall
     ends the run, and the log gets the simulator's truth (/sim/contact_forces), the ``sim``
     metadata record (servo model, settle time, a seeded world's draw) and the MJCF model."""
@@ -38,14 +38,9 @@ class SimRecording:
         self.realistic = realistic
         self.perturbation = perturbation
         servo = ServoModel(model.stall_torque_nm, realistic=realistic)
-        self._backend = SimBackend(scene_for(model, servo, scenario.rungs, perturbation))
-        self.fall = FallDetector(self._backend, settle_hanging(self._backend, SETTLE_S))
+        self.backend = self.sim = SimBackend(scene_for(model, servo, scenario.rungs, perturbation))
+        self.fall = FallDetector(self.sim, settle_hanging(self.sim, SETTLE_S))
         self.truth = lambda: self.fall.last_truth
-
-    @property
-    def backend(self) -> SimBackend:
-        """The MuJoCo backend."""
-        return self._backend
 
     def metadata(self) -> dict[str, dict[str, str]]:
         """The ``sim`` record."""
@@ -57,26 +52,15 @@ class SimRecording:
 
     def attachments(self) -> list[tuple[str, str, bytes]]:
         """The MJCF model simulated."""
-        return [("model.mjcf.xml", "application/xml", self._backend.mjcf.encode())]
+        return [("model.mjcf.xml", "application/xml", self.sim.mjcf.encode())]
 
     def before_log(self, event: TickEvent) -> str | None:
         """The tick's ground truth, then the fall check (the falling tick is logged too)."""
         return self.fall(event)
 
-    def after_log(self, event: TickEvent, writer: LogWriter) -> str | None:
-        """Nothing more per tick."""
-        return None
-
-    def end_time_ns(self, outcome: RunOutcome, scenario: Scenario) -> int:
-        """The last tick's sim time."""
-        return (outcome.ticks - 1) * scenario.period_ns
-
     def is_fault(self, reason: str) -> bool:
         """A fall."""
         return reason.startswith("fell")
-
-    def after_run(self, reason: str) -> None:
-        """Nothing: the simulation stops with the loop."""
 
     def summary(self, outcome: RunOutcome, messages: int, controller: Controller) -> dict[str, Any]:
         """Ticks, stop reason, the body's true rise, messages, fall; a climb's rungs and stop;
@@ -98,4 +82,4 @@ class SimRecording:
         return out
 
     def close(self) -> None:
-        """Nothing to release."""
+        """Nothing to release (the simulation is left as it ended)."""

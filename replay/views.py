@@ -36,7 +36,17 @@ from replay.view_data import (
     world_points,
 )
 
-__all__ = ["LEG_COLORS", "MM", "VIEWS", "View", "blueprint", "build_recording", "run_names"]
+__all__ = [
+    "LEG_COLORS",
+    "MM",
+    "VIEWS",
+    "RunData",
+    "View",
+    "blueprint",
+    "build_recording",
+    "run_names",
+    "series",
+]
 
 #: Length of 1 N of force in the 3D view [m].
 FORCE_SCALE = 0.004
@@ -236,8 +246,8 @@ class View:
     send: Callable[[RunData], None]
 
 
-#: Every view, in blueprint order.
-VIEWS: tuple[View, ...] = (
+#: Every view, in blueprint order (append a View to add one).
+VIEWS: list[View] = [
     View("/fig8", "Fig. 8: force margin f_m [mm]", rrb.TimeSeriesView, "figures", send_fig8),
     View("/fig9", "Fig. 9: position error E [mm]", rrb.TimeSeriesView, "figures", send_fig9),
     View("/fig10", "Fig. 10: position error e_z [mm]", rrb.TimeSeriesView, "figures", send_fig10),
@@ -248,7 +258,7 @@ VIEWS: tuple[View, ...] = (
     View("/forces", "hook force: true vs estimated [N]", rrb.TimeSeriesView, "tabs", send_forces),
     View("/gait", "climb: gait phase and leg roles", rrb.TimeSeriesView, "tabs", send_gait_view),
     View("/events", "phases and events", rrb.TextLogView, "log", send_events),
-)
+]
 
 
 def blueprint(runs: Sequence[str]) -> rrb.Blueprint:
