@@ -103,9 +103,9 @@ def record(
     channels declared besides the format's own)."""
     check_options(spec)
     experiment = spec.build() if experiment is None else experiment
-    session = BACKENDS[spec.backend](spec, experiment)
+    recording = BACKENDS[spec.backend](spec, experiment)
     return record_run(
-        session,
+        recording,
         experiment.model,
         experiment.controller,
         spec.controller,

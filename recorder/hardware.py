@@ -146,5 +146,5 @@ def record_dynamixel(  # noqa: PLR0917 (the recording's settings)
     **options: Unpack[RecordOptions],
 ) -> RecordResult:
     """Run ``scenario`` on the Dynamixel bus at ``config.port`` and write its log."""
-    session = DynamixelRecording(config, model, max_failures, hold_s)
-    return record_run(session, model, controller, controller_ref, scenario, out, **options)
+    recording = DynamixelRecording(config, model, max_failures, hold_s)
+    return record_run(recording, model, controller, controller_ref, scenario, out, **options)

@@ -315,7 +315,7 @@ class BaseRecording:
 
 
 def record_run(  # noqa: PLR0917 (what a recording is made of)
-    session: BackendRecording,
+    recording: BackendRecording,
     model: RobotModel,
     controller: Controller,
     controller_ref: str,
@@ -328,34 +328,34 @@ def record_run(  # noqa: PLR0917 (what a recording is made of)
     spec: RunSpec | None = None,
     channels: Sequence[TickChannel] = (),
 ) -> RecordResult:
-    """Run ``scenario`` on ``session``'s backend and write its log to ``out`` (module
+    """Run ``scenario`` on ``recording``'s backend and write its log to ``out`` (module
     docstring); ``spec``: the run's description, kept in the ``run_spec`` metadata record;
     ``channels``: channels declared besides the format's own, written every tick."""
     try:
-        with LogWriter(out, topics=session.topics, flush_interval_s=flush_interval_s) as writer:
-            records = run_metadata(session.name, scenario, controller, controller_ref, 0)
-            for name, data in (records | session.metadata()).items():
+        with LogWriter(out, topics=recording.topics, flush_interval_s=flush_interval_s) as writer:
+            records = run_metadata(recording.name, scenario, controller, controller_ref, 0)
+            for name, data in (records | recording.metadata()).items():
                 writer.add_metadata(name, data)
             writer.add_metadata("robot_geometry", geometry_metadata(model))
             writer.add_attachment(
                 "geometry.toml", "application/toml", geometry_file_bytes(geometry_path), 0
             )
-            for name, media_type, blob in session.attachments():
+            for name, media_type, blob in recording.attachments():
                 writer.add_attachment(name, media_type, blob, 0)
             if spec is not None:
                 writer.add_metadata(RUN_SPEC_RECORD, spec.metadata())
             for channel in channels:
                 writer.add_channel(channel.topic, channel.schema_name, channel.msgdef.encode())
             log = LogObserver(
-                writer, session.backend, model, scenario, session.truth, controller, channels
+                writer, recording.backend, model, scenario, recording.truth, controller, channels
             )
-            log.note(0, INFO, f"start: {scenario.name} with {controller_ref} ({session.name})")
+            log.note(0, INFO, f"start: {scenario.name} with {controller_ref} ({recording.name})")
             writer.flush()
 
             def watch(event: TickEvent) -> str | None:
-                reason = session.before_log(event)
+                reason = recording.before_log(event)
                 log(event)  # the tick is logged even when it is the one that ends the run
-                after = session.after_log(event, writer)
+                after = recording.after_log(event, writer)
                 return reason if reason is not None else after
 
             observers: list[Observer] = [watch, *([progress] if progress is not None else [])]
@@ -368,16 +368,16 @@ def record_run(  # noqa: PLR0917 (what a recording is made of)
                 writer.close(timeout_s=STALL_S)
 
             with stop_on_signals(finish_stalled) as stop:
-                outcome = run(session.backend, controller, scenario, [*observers, stop])
+                outcome = run(recording.backend, controller, scenario, [*observers, stop])
             reason = outcome.stop_reason or "finished"
-            level = ERROR if session.is_fault(reason) else INFO
-            log.note(session.end_time_ns(outcome, scenario), level, f"end: {reason}")
-            session.after_run(reason)
+            level = ERROR if recording.is_fault(reason) else INFO
+            log.note(recording.end_time_ns(outcome, scenario), level, f"end: {reason}")
+            recording.after_run(reason)
             messages = writer.messages
     finally:
-        session.close()
+        recording.close()
     return RecordResult(
-        Path(out), outcome, messages, session.summary(outcome, messages, controller)
+        Path(out), outcome, messages, recording.summary(outcome, messages, controller)
     )
 
 
@@ -406,5 +406,5 @@ def record_sim(
     drawn world of a seed (:mod:`sim.perturb`), kept in the ``sim`` metadata record."""
     from recorder.simulated import SimRecording  # noqa: PLC0415 (MuJoCo only when simulating)
 
-    session = SimRecording(model, scenario, realistic, perturbation)
-    return record_run(session, model, controller, controller_ref, scenario, out, **options)
+    recording = SimRecording(model, scenario, realistic, perturbation)
+    return record_run(recording, model, controller, controller_ref, scenario, out, **options)

@@ -35,8 +35,10 @@ class ServoModel:
     """Servo parameters of the simulation, with their sources.
 
     ``stall_torque_nm``: DX-117 datasheet (geometry file ``servo.stall_torque``).
-    ``damping``: joint viscous damping [N·m·s/rad], FACTS.md (prototype: 0.3 worked).
-    ``armature``: reflected rotor inertia [kg·m²], FACTS.md (0.003; none blew up).
+    ``damping``: joint viscous damping [N·m·s/rad], a MuJoCo prototype of the hanging robot
+    (0.3 worked; docs/simulation.md).
+    ``armature``: reflected rotor inertia [kg·m²], the same prototype (0.003; without it the
+    stiff servos blew up).
     ``friction_nm``: gear friction in realistic mode [N·m], estimate (1.4 % of stall).
     """
 

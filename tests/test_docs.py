@@ -35,3 +35,22 @@ def test_example_runs(code: str, tmp_path: Path) -> None:
         check=False,
     )
     assert result.returncode == 0, result.stderr[-3000:]
+
+
+def _anchors(page: Path) -> set[str]:
+    """GitHub's anchors of a page's headings."""
+    heads = re.findall(r"^#+ (.+)$", page.read_text(), flags=re.M)
+    return {re.sub(r"[^\w\- ]", "", h).strip().lower().replace(" ", "-") for h in heads}
+
+
+def test_every_parameter_source_that_names_a_section_finds_it() -> None:
+    from asterisk_logs.controllers import REGISTRY, make_controller  # noqa: PLC0415
+    from asterisk_logs.geometry import default_model  # noqa: PLC0415
+
+    model = default_model()
+    for name in REGISTRY:
+        for p in make_controller(name, model).params.describe():
+            source = str(p["source"])
+            assert len(source) <= 80 and "\n" not in source, (name, p["name"])
+            for page, anchor in re.findall(r"(docs/[\w-]+\.md)#([\w-]+)", source):
+                assert anchor in _anchors(ROOT / page), (p["name"], source)

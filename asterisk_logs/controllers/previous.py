@@ -62,19 +62,10 @@ class PreviousParams(ControllerParams):
         1.2, "1", _PAPER + " (ratio of upper-leg to lower-leg load)", LOAD_RATIO_RANGE
     )
     K1x: float = param(0.1, "1", "paper IV-E.1 (x by eq. (8)); value of IV-D", GAIN_RANGE)
-    K_free: float = param(
-        0.5,
-        "1",
-        "not in the paper: zero-error gain of the non-supporting legs, = K2x/K2z of IV-D",
-        GAIN_RANGE,
-    )
+    K_free: float = param(0.5, "1", "ours: docs/controllers.md#k_free", GAIN_RANGE)
     r: float = param(0.020, "m", "paper IV-D; only for the f_m record of eq. (5)", R_RANGE_M)
     balance_load: float = param(
-        1.0,
-        "1",
-        "our reading of IV-E.1 (module docstring): 1 = legs 1, 5 hold K3 x e_z3 (leg 3's load), "
-        "0 = K3 x (p̂_dz3 - p_z3) as eq. (11) is printed",
-        SWITCH,
+        1.0, "1", "our reading of IV-E.1: docs/controllers.md#balance_load", SWITCH
     )
 
     j1_hold: float = j1_hold_param()

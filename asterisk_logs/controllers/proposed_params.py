@@ -34,16 +34,7 @@ _DIRECTION = (-1.0, 1.0)
 def j1_hold_param() -> Any:
     """The ``j1_hold`` field of both controllers' parameters
     (:attr:`asterisk_logs.controllers.footspace.FootSpaceController.holds_j1`)."""
-    return param(
-        1.0,
-        "1",
-        "paper IV-A (the body moves up by the second and the third joints only): 1 = each "
-        "leg's J1 holds the angle it had when the controller took over and the feet move in "
-        "those leg planes (their y follows); 0 = the foot's y is held too (free 3-D IK), "
-        "which a foot a few mm beside the J1 axis of leg 0 or 3 turns by up to 90 deg as the "
-        "rung passes that joint's height (docs/gait.md)",
-        SWITCH,
-    )
+    return param(1.0, "1", "paper IV-A: docs/controllers.md#j1_hold", SWITCH)
 
 
 #: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
@@ -64,70 +55,14 @@ class ProposedParams(ControllerParams):
     K3x: float = param(0.1, "1", _PAPER, GAIN_RANGE)
     K3z: float = param(0.1, "1", _PAPER, GAIN_RANGE)
     r: float = param(0.020, "m", _PAPER + " (r = 20 mm, maximum permissible foot error)", R_RANGE_M)
-    b1: float = param(
-        0.5,
-        "1",
-        "chosen: s_z = 1 once the supporting direction is 30 deg or more above horizontal, so a "
-        "vertical load keeps >= 30 deg from the edge of the 180 deg range (Fig. 5/6)",
-        _DIRECTION,
-    )
-    b2: float = param(
-        -0.2,
-        "1",
-        "chosen: a hook still carries the rung force of eqs. (1)-(4) (20-73 deg from vertical) "
-        "while its supporting direction is up to 20 deg below horizontal (s_dz >= -0.35); "
-        "-0.2 keeps 9 deg of that margin and with the calibrated geometry reproduces IV-D: legs "
-        "1-5 support at the start, 2 and 4 drop out and 0 joins 42-47 % into the lift (paper: "
-        "5-7 s), 1, 3, 5 support throughout. b2 = 0 drops 3 early and 1, 5 late "
-        "(docs/simulation.md)",
-        _DIRECTION,
-    )
-    x_fallback: float = param(
-        1.0,
-        "1",
-        "ours, not in the paper: 1 = a rung group in which no leg passes the s_x sign test gets "
-        "s_x = 1 on its best-aligned leg(s) (s_dx within 0.05 of the best), so eq. (9) has a "
-        "p_ave_x and the group an x anchor (III-D.2: the upper two legs carry F1); 0 = the rule "
-        "as printed",
-        SWITCH,
-    )
+    b1: float = param(0.5, "1", "chosen: docs/controllers.md#b1", _DIRECTION)
+    b2: float = param(-0.2, "1", "chosen: docs/controllers.md#b2", _DIRECTION)
+    x_fallback: float = param(1.0, "1", "ours: docs/controllers.md#x_fallback", SWITCH)
 
-    x_limit: float = param(
-        1.0,
-        "1",
-        "ours, reading r as the paper defines it (the maximum permissible foot error): 1 = eq. "
-        "(8) moves a command no farther than r from its foot (an error already beyond r does not "
-        "grow); a foot the rung holds off d would otherwise wind its command up without bound "
-        "(leg 3 at the end of a 340 mm lift: 100 mm, its servos at stall); 0 = eq. (8) as printed",
-        SWITCH,
-    )
+    x_limit: float = param(1.0, "1", "ours: docs/controllers.md#x_limit", SWITCH)
 
-    d_ramp: float = param(
-        200.0,
-        "samples",
-        "ours, not in the paper: eq. (8) aims each foot at its x at the controller's first "
-        "sample plus this fraction of the way to d: (samples since) / d_ramp, up to 1; 200 = "
-        "IV-D's still samples, in which the forces converge on the spot (the climbing gait's "
-        "still_ticks, also 200: change them together). At the second lift of a 340 mm climb "
-        "with d_ramp = 0 the x-supporting feet sat 11 mm short of d (leg 0) and 7 mm past it "
-        "(leg 3), and d "
-        "from the first sample lurched the body 26 mm towards the ladder, sliding legs 2 and 4 "
-        "off the lower rung (docs/gait.md); 0 = d from the first sample, as printed",
-        (0.0, 10_000.0),
-    )
-    x_follow: float = param(
-        1.0,
-        "1",
-        "ours, reading IV-C's 'bringing the foot position close to the average position of the "
-        "supporting leg' for hooks: 1 = eq. (9) for a foot whose U is horizontal (|s_dx| >= 0.5: "
-        "x runs along the U) aims at its x at the start moved by the supporting legs' mean x "
-        "displacement since, not at their mean x. Hooks on one rung hold it at different x (each "
-        "U's centre lies on the other side of the rung from its base, and a yawed body shifts "
-        "them by y tan(yaw)): 9 mm between legs 2 and 3 at 340 mm, which the printed average "
-        "slides along leg 2's U towards its mouth. A vertical U (x across it) keeps the printed "
-        "average: the displacement there pressed hooks onto a prong at 245-255 mm; 0 = as printed",
-        SWITCH,
-    )
+    d_ramp: float = param(200.0, "samples", "ours: docs/controllers.md#d_ramp", (0.0, 10_000.0))
+    x_follow: float = param(1.0, "1", "ours: docs/controllers.md#x_follow", SWITCH)
 
     j1_hold: float = j1_hold_param()
 

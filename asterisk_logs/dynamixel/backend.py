@@ -8,8 +8,9 @@ and a zero count (calibration; uncalibrated: count 512 = 0 rad, sign +1).
 Safety: goals are clamped to the joint limits and to a maximum change per cycle. A failed read
 is marked stale (``Reading.fresh``) and its last good value kept. The SDK clears its input before
 each request, but a reply that comes after the next request went out is taken as that request's
-answer (FACTS.md; tests/sim/test_emulator.py): so the read of a servo after its failed read is
-marked stale too. ``failures`` counts consecutive failures per servo.
+answer (dynamixel-sdk 4.1.0, measured on a pty; tests/asterisk_logs/test_emulator.py): so the
+read of a servo after its failed read is marked stale too. ``failures`` counts consecutive
+failures per servo.
 """
 
 from __future__ import annotations
@@ -237,7 +238,7 @@ class DynamixelBackend:
             data, result, error = self.packet.readTxRx(self.port, sid, addr, 2)
             self.latency_us[k] = (time.perf_counter_ns() - t0) * 1e-3
             if result == sdk.COMM_SUCCESS and len(data) != 2:
-                result = sdk.COMM_RX_CORRUPT  # an error status without data (FACTS.md)
+                result = sdk.COMM_RX_CORRUPT  # an error status without data (the SDK then raises)
             if result == sdk.COMM_RX_TIMEOUT:
                 self.timeouts[k] += 1
             elif result == sdk.COMM_RX_CORRUPT:

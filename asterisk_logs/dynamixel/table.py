@@ -1,4 +1,4 @@
-"""The DX-117 control table and unit conversions, in one place (ROBOTIS e-manual, FACTS.md).
+"""The DX-117 control table and unit conversions, in one place (ROBOTIS e-manual).
 
 Used by the Dynamixel backend and by the bus emulator. Register: (address, size in bytes).
 """

@@ -61,7 +61,7 @@ def test_sync_write_reg_write_action_reset(bus: BusEmulator) -> None:
     assert pk.read1ByteTxRx(port, 12, dt.REG["led"][0])[0] == 1
     data, res, err = pk.readTxRx(port, 3, 60, 2)  # beyond the table: error, no data
     assert res == sdk.COMM_SUCCESS and err & dt.ERR_RANGE and len(data) < 2
-    with pytest.raises(IndexError):  # the SDK's read2ByteTxRx cannot take that (FACTS.md)
+    with pytest.raises(IndexError):  # the SDK's read2ByteTxRx cannot take that
         pk.read2ByteTxRx(port, 3, 60)
     port.closePort()
 
@@ -110,8 +110,9 @@ def test_fault_kinds_as_the_sdk_sees_them(kind: str, result: int, error: int) ->
 def test_a_late_reply_becomes_the_answer_to_the_next_request(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """The SDK hazard the backend guards against (FACTS.md). With the SDK's real timeout
-    (about 34 ms) a reply 40 ms late lands inside the wait for the next request."""
+    """The SDK hazard the backend guards against: a late reply answers the next request. With
+    the SDK's real timeout (about 34 ms) a reply 40 ms late lands inside the wait for the next
+    request."""
     monkeypatch.setattr(port_handler, "LATENCY_TIMER", 16)
     with BusEmulator(return_delay=0, faults=Faults(late=1.0)) as bus:
         port, pk = _open(bus)
