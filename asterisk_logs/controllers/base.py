@@ -27,6 +27,7 @@ __all__ = [
     "controller_record",
     "param",
     "parse_overrides",
+    "switch",
 ]
 
 
@@ -39,6 +40,27 @@ def param(default: float, unit: str, source: str, bounds: tuple[float, float] | 
     if bounds is not None:
         metadata["range"] = (float(bounds[0]), float(bounds[1]))
     return field(default=default, metadata=metadata)
+
+
+def switch(default: bool, source: str) -> Any:
+    """An on/off parameter: a bool, given as 1/0 or true/false (on the command line, in logs)."""
+    metadata: dict[str, Any] = {"unit": "1", "source": source, "range": (0.0, 1.0), "switch": True}
+    return field(default=default, metadata=metadata)
+
+
+_ON = {"1", "1.0", "true", "on", "yes"}
+_OFF = {"0", "0.0", "false", "off", "no"}
+
+
+def _switch_value(name: str, raw: object) -> bool:
+    """``raw`` (bool, 1/0, or its text) as the value of the switch ``name``."""
+    if isinstance(raw, bool):
+        return raw
+    if isinstance(raw, int | float) and raw in (0, 1):
+        return bool(raw)
+    if isinstance(raw, str) and raw.strip().lower() in _ON | _OFF:
+        return raw.strip().lower() in _ON
+    raise ParameterError(f"parameter {name} = {raw!r}", "give 1 (on) or 0 (off)")
 
 
 def _unit_text(unit: str) -> str:
@@ -58,6 +80,9 @@ class ControllerParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.metadata.get("switch"):
+                object.__setattr__(self, f.name, _switch_value(f.name, value))
+                continue
             if (
                 isinstance(value, bool)
                 or not isinstance(value, int | float)
@@ -77,13 +102,16 @@ class ControllerParams:
     def with_overrides(self, overrides: Mapping[str, float | str]) -> Self:
         """Return a copy with parameters changed by name (``{"K1z": 0.2}``), validated."""
         known = {f.name: f for f in fields(self)}
-        changes: dict[str, float] = {}
+        changes: dict[str, float | bool] = {}
         for name, raw in overrides.items():
             if name not in known:
                 raise ParameterError(
                     f"unknown parameter {name!r} for {type(self).__name__}",
                     f"use one of {', '.join(known)}",
                 )
+            if known[name].metadata.get("switch"):
+                changes[name] = _switch_value(name, raw)
+                continue
             try:
                 changes[name] = float(raw)
             except ValueError as err:

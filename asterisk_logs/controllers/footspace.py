@@ -125,7 +125,7 @@ class FootSpaceController:
     def holds_j1(self) -> bool:
         """Whether J1 holds its angle of the reset (parameter ``j1_hold``; paper IV-A: the
         body moves by J2 and J3) instead of following the feet's y."""
-        return float(getattr(self.params, "j1_hold", 0.0)) == 1.0
+        return bool(getattr(self.params, "j1_hold", False))
 
     @property
     def needs_start(self) -> bool:

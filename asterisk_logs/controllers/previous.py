@@ -23,7 +23,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from asterisk_logs.controllers.base import ControllerParams, param
+from asterisk_logs.controllers.base import ControllerParams, param, switch
 from asterisk_logs.controllers.footspace import (
     FootSpaceController,
     Measurement,
@@ -34,10 +34,8 @@ from asterisk_logs.controllers.footspace import (
 from asterisk_logs.controllers.proposed_params import (
     GAIN_RANGE,
     R_RANGE_M,
-    SWITCH,
     j1_hold_param,
 )
-from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.lift import PREVIOUS_SPEED_M_S
@@ -64,25 +62,13 @@ class PreviousParams(ControllerParams):
     K1x: float = param(0.1, "1", "paper IV-E.1 (x by eq. (8)); value of IV-D", GAIN_RANGE)
     K_free: float = param(0.5, "1", "ours: docs/controllers.md#k_free", GAIN_RANGE)
     r: float = param(0.020, "m", "paper IV-D; only for the f_m record of eq. (5)", R_RANGE_M)
-    balance_load: float = param(
-        1.0, "1", "our reading of IV-E.1: docs/controllers.md#balance_load", SWITCH
-    )
+    balance_load: bool = switch(True, "our reading of IV-E.1: docs/controllers.md#balance_load")
 
-    j1_hold: float = j1_hold_param()
+    j1_hold: bool = j1_hold_param()
 
     #: Logs recorded before ``balance_load`` and ``j1_hold`` existed ran the printed term and
     #: the free 3-D IK.
     legacy: ClassVar[dict[str, float]] = {"balance_load": 0.0, "j1_hold": 0.0}
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.j1_hold not in (0.0, 1.0):
-            raise ParameterError(f"j1_hold = {self.j1_hold}", "give 1 (on) or 0 (off)")
-        if self.balance_load not in (0.0, 1.0):
-            raise ParameterError(
-                f"balance_load = {self.balance_load}",
-                "give 1 (legs 1, 5 follow leg 3's load error) or 0 (its tracking error)",
-            )
 
 
 class ThreeLegController(FootSpaceController):

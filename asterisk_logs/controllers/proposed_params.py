@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from asterisk_logs.controllers.base import ControllerParams, param
+from asterisk_logs.controllers.base import ControllerParams, param, switch
 from asterisk_logs.errors import ParameterError
 
 __all__ = [
@@ -34,7 +34,7 @@ _DIRECTION = (-1.0, 1.0)
 def j1_hold_param() -> Any:
     """The ``j1_hold`` field of both controllers' parameters
     (:attr:`asterisk_logs.controllers.footspace.FootSpaceController.holds_j1`)."""
-    return param(1.0, "1", "paper IV-A: docs/controllers.md#j1_hold", SWITCH)
+    return switch(True, "paper IV-A: docs/controllers.md#j1_hold")
 
 
 #: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
@@ -57,14 +57,12 @@ class ProposedParams(ControllerParams):
     r: float = param(0.020, "m", _PAPER + " (r = 20 mm, maximum permissible foot error)", R_RANGE_M)
     b1: float = param(0.5, "1", "chosen: docs/controllers.md#b1", _DIRECTION)
     b2: float = param(-0.2, "1", "chosen: docs/controllers.md#b2", _DIRECTION)
-    x_fallback: float = param(1.0, "1", "ours: docs/controllers.md#x_fallback", SWITCH)
-
-    x_limit: float = param(1.0, "1", "ours: docs/controllers.md#x_limit", SWITCH)
+    x_fallback: bool = switch(True, "ours: docs/controllers.md#x_fallback")
+    x_limit: bool = switch(True, "ours: docs/controllers.md#x_limit")
 
     d_ramp: float = param(200.0, "samples", "ours: docs/controllers.md#d_ramp", (0.0, 10_000.0))
-    x_follow: float = param(1.0, "1", "ours: docs/controllers.md#x_follow", SWITCH)
-
-    j1_hold: float = j1_hold_param()
+    x_follow: bool = switch(True, "ours: docs/controllers.md#x_follow")
+    j1_hold: bool = j1_hold_param()
 
     #: Logs recorded before ``x_limit``, ``d_ramp``, ``x_follow`` and ``j1_hold`` existed ran
     #: eqs. (8)/(9) as printed and the free 3-D IK.
@@ -81,14 +79,6 @@ class ProposedParams(ControllerParams):
             raise ParameterError(f"b1 = {self.b1} is not above b2 = {self.b2}", "make b1 > b2")
         if not self.r > 0:
             raise ParameterError(f"r = {self.r} m", "give r > 0 (paper: 0.020 m)")
-        if self.x_fallback not in (0.0, 1.0):
-            raise ParameterError(f"x_fallback = {self.x_fallback}", "give 1 (on) or 0 (off)")
-        if self.x_limit not in (0.0, 1.0):
-            raise ParameterError(f"x_limit = {self.x_limit}", "give 1 (on) or 0 (off)")
-        if self.x_follow not in (0.0, 1.0):
-            raise ParameterError(f"x_follow = {self.x_follow}", "give 1 (on) or 0 (off)")
-        if self.j1_hold not in (0.0, 1.0):
-            raise ParameterError(f"j1_hold = {self.j1_hold}", "give 1 (on) or 0 (off)")
         if not (self.d_ramp >= 0 and math.isfinite(self.d_ramp)):
             raise ParameterError(
                 f"d_ramp = {self.d_ramp} samples", "give 0 (d at once) or more (default 200)"
