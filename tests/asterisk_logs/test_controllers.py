@@ -1,67 +1,25 @@
-"""Invariants of the two controllers, their parameters and the registry."""
+"""Invariants of the two controllers and their step methods."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from asterisk_logs import default_model, kinematics
-from asterisk_logs.analysis.lift import lift_postures
 from asterisk_logs.controllers import (
-    REGISTRY,
-    Controller,
     ControllerState,
     ForceDistributionController,
-    Measurement,
     PreviousParams,
     ProposedParams,
     ThreeLegController,
     make_controller,
-    parse_overrides,
-    resolve,
 )
-from asterisk_logs.errors import MeasurementError, ParameterError, RegistryError
-
-MODEL = default_model()
-K = kinematics(MODEL)
-#: The posture at the start of the lift (hooked on two rungs).
-Q0 = lift_postures(MODEL, 2).q[0]
-NAMES = sorted(REGISTRY)
-
-
-def _noisy_run(ctl: Controller, steps: int, seed: int = 0) -> list[ControllerState]:
-    rng = np.random.default_rng(seed)
-    ctl.reset(Q0)
-    states = []
-    for i in range(steps):
-        q = Q0 + rng.normal(0.0, 0.003, Q0.shape)
-        ctl.step(q, 0.0 if i < 10 else -0.001)
-        states.append(ctl.state)
-    return states
-
-
-def _measurement(rng: np.random.Generator) -> Measurement:
-    p = K.forward(Q0)
-    e = rng.normal(0.0, 0.004, (6, 3))
-    s_d = rng.normal(size=(6, 2))
-    s_d /= np.linalg.norm(s_d, axis=1, keepdims=True)
-    return Measurement(
-        p_x=p[:, 0],
-        p_y=p[:, 1],
-        p_z=p[:, 2],
-        e_x=e[:, 0],
-        e_z=e[:, 2],
-        s_d=s_d,
-        p_dx=p[:, 0] + e[:, 0],
-        p_dz=p[:, 2] + e[:, 2],
-    )
+from asterisk_logs.errors import ParameterError
+from tests.asterisk_logs.controller_cases import MODEL, NAMES, Q0, K, noisy_run, random_measurement
 
 
 # ------------------------------------------------------------------ both controllers
@@ -78,10 +36,10 @@ def test_zero_error_and_no_motion_leave_commands_unchanged(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_same_inputs_give_bit_identical_outputs(name: str) -> None:
-    a = _noisy_run(make_controller(name, MODEL), 60)
-    b = _noisy_run(make_controller(name, MODEL), 60)
+    a = noisy_run(make_controller(name, MODEL), 60)
+    b = noisy_run(make_controller(name, MODEL), 60)
     assert all(x.identical(y) for x, y in zip(a, b, strict=True))
-    c = _noisy_run(make_controller(name, MODEL), 60, seed=1)
+    c = noisy_run(make_controller(name, MODEL), 60, seed=1)
     assert not all(x.identical(y) for x, y in zip(a, c, strict=True))
 
 
@@ -165,7 +123,7 @@ def test_force_margin_is_eq5_and_zero_past_r() -> None:
 def test_desired_errors_of_eq6_sum_to_e_zsum() -> None:
     rng = np.random.default_rng(7)
     ctl = ForceDistributionController(MODEL, ProposedParams(K1z=1.0))
-    m = _measurement(rng)
+    m = random_measurement(rng)
     s_z = np.array([0.0, 1.0, 0.3, 1.0, 0.0, 0.8])
     f_m = ctl.force_margin(s_z, m.e_x)
     e_zsum = ctl.load_sum(m.e_z, s_z)
@@ -182,7 +140,7 @@ def test_non_supporting_legs_follow_eq7_and_eq9() -> None:
     rng = np.random.default_rng(11)
     p = ProposedParams(K2z=0.4, K3z=0.2, K2x=0.3, K3x=0.15)
     ctl = ForceDistributionController(MODEL, p)
-    m = _measurement(rng)
+    m = random_measurement(rng)
     s_z = np.array([0.0, 1.0, 0.0, 1.0, 0.5, 1.0])
     s_x = np.array([1.0, 0.0, 1.0, 1.0, 0.0, 1.0])
     f_m = ctl.force_margin(s_z, m.e_x)
@@ -212,7 +170,7 @@ def test_eq8_moves_a_command_no_farther_than_r_from_its_foot(x_limit: float) -> 
     30 mm short of d no longer winds its command up; an error already past r does not grow.
     0: eq. (8) as printed."""
     ctl = ForceDistributionController(MODEL, ProposedParams(x_limit=x_limit))
-    m = _measurement(np.random.default_rng(5))
+    m = random_measurement(np.random.default_rng(5))
     p_x = np.full(6, 0.07)  # 30 mm short of d = 100 mm: eq. (8) adds 3 mm per sample
     e_x = np.array([0.019, 0.025, -0.030, 0.0, 0.005, -0.001])
     m = dataclasses.replace(m, p_x=p_x, e_x=e_x, p_dx=p_x + e_x)
@@ -234,7 +192,7 @@ def test_eq8_aims_from_the_feet_at_the_start_to_d_over_d_ramp(d_ramp: float) -> 
     """d_ramp: eq. (8)'s target goes from each foot's x at the start to d in d_ramp samples,
     then is d exactly; on one tick and on many at once. 0: d from the first sample."""
     ctl = ForceDistributionController(MODEL, ProposedParams(x_limit=0.0, d_ramp=d_ramp))
-    m = _measurement(np.random.default_rng(9))
+    m = random_measurement(np.random.default_rng(9))
     x0 = m.p_x - np.linspace(-0.012, 0.012, 6)
     d = MODEL.ladder.body_distance_m
     printed = m.p_dx + 0.1 * (d - m.p_x)
@@ -271,7 +229,7 @@ def test_eq9_moves_a_horizontal_hook_with_the_supporting_legs(x_follow: float) -
     foot, and every foot with x_follow = 0, at the supporting legs' mean x (eq. (9))."""
     p = ProposedParams(K2x=0.3, K3x=0.15, x_follow=x_follow)
     ctl = ForceDistributionController(MODEL, p)
-    m = _measurement(np.random.default_rng(13))
+    m = random_measurement(np.random.default_rng(13))
     s_d = np.array([[0.2, 0.98], [0.2, 0.98], [1.0, 0.0], [-0.9, 0.44], [0.6, -0.8], [-0.4, 0.9]])
     x0 = m.p_x + np.array([0.004, -0.006, 0.009, -0.002, 0.003, 0.001])
     m = dataclasses.replace(m, s_d=s_d, p_x0=x0, since_reset=30.0)
@@ -293,10 +251,10 @@ def test_a_controller_that_uses_its_start_is_not_restored_without_it() -> None:
     """Restoring the proposed controller mid-run needs the record of tick 0, even after a run
     of its own (never an earlier run's start); the previous method, and the proposed one with
     eqs. (8)/(9) as printed, do not."""
-    states = _noisy_run(ForceDistributionController(MODEL), 25)
-    other = _noisy_run(ForceDistributionController(MODEL), 25, seed=4)
+    states = noisy_run(ForceDistributionController(MODEL), 25)
+    other = noisy_run(ForceDistributionController(MODEL), 25, seed=4)
     used = ForceDistributionController(MODEL)
-    _noisy_run(used, 10, seed=4)
+    noisy_run(used, 10, seed=4)
     for ctl in (ForceDistributionController(MODEL), used):
         with pytest.raises(ValueError, match="start=the record of tick 0"):
             ctl.restore(states[19])
@@ -379,160 +337,3 @@ def test_previous_method_reading_is_validated() -> None:
     assert PreviousParams().balance_load == 1.0 and PreviousParams.legacy["balance_load"] == 0.0
     with pytest.raises(ParameterError, match="balance_load"):
         make_controller("previous", MODEL, {"balance_load": "0.5"})
-
-
-# ------------------------------------------------------------ parameters, registry
-def test_overrides_by_name_and_errors() -> None:
-    ctl = make_controller("proposed", MODEL, parse_overrides(["K1z=0.2", "r=0.03"]))
-    assert isinstance(ctl.params, ProposedParams)
-    assert ctl.params.K1z == 0.2 and ctl.params.r == 0.03 and ctl.params.K1x == 0.1
-    with pytest.raises(ParameterError, match="unknown parameter 'K9'"):
-        make_controller("proposed", MODEL, {"K9": 1})
-    with pytest.raises(ParameterError, match="not a number"):
-        make_controller("previous", MODEL, {"K3": "fast"})
-    with pytest.raises(ParameterError, match="NAME=VALUE"):
-        parse_overrides(["K1z"])
-    with pytest.raises(ParameterError, match="b1"):
-        ProposedParams(b1=0.1, b2=0.2)
-
-
-def test_every_parameter_has_unit_and_source() -> None:
-    for name in NAMES:
-        for p in make_controller(name, MODEL).params.describe():
-            assert p["unit"] and p["source"], p
-
-
-def test_registry_resolves_user_classes(tmp_path: Path) -> None:
-    assert resolve("proposed") is ForceDistributionController
-    assert resolve("asterisk_logs.controllers.previous:ThreeLegController") is ThreeLegController
-    user = tmp_path / "my_ctl.py"
-    user.write_text(
-        textwrap.dedent("""
-        import numpy as np
-        from asterisk_logs.controllers import ForceDistributionController
-
-        class Stiff(ForceDistributionController):
-            name = "stiff"
-
-            def force_margin(self, s_z, e_x):
-                return s_z * 1.0
-    """)
-    )
-    cls = resolve(f"{user}:Stiff")
-    ctl = make_controller(f"{user}:Stiff", MODEL, {"K1z": 0.3})
-    assert type(ctl).__name__ == "Stiff" and issubclass(cls, ForceDistributionController)
-    ctl.reset(Q0)
-    ctl.step(Q0, 0.0)
-    np.testing.assert_array_equal(ctl.state.f_m, ctl.state.s_z)
-
-
-@pytest.mark.parametrize(
-    "ref",
-    [
-        "nosuch",
-        "bad::x",
-        "os.path:",
-        "no_such_module_xyz:Cls",
-        "asterisk_logs.geometry:Nope",
-        "asterisk_logs.geometry:RobotModel",
-        "/nonexistent/file.py:Cls",
-        "a-b:Cls",
-    ],
-)
-def test_registry_rejects_bad_references(ref: str) -> None:
-    with pytest.raises(RegistryError):
-        make_controller(ref, MODEL)
-
-
-# ------------------------------------------------------- float path vs numpy methods
-def _run_pair(seed: int, steps: int, d_move: float, spread: float) -> None:
-    rng = np.random.default_rng(seed)
-    fused = ForceDistributionController(MODEL)
-    ref = ForceDistributionController(MODEL)
-    ref.fused = False
-    q0 = Q0 + rng.normal(0.0, spread, Q0.shape)
-    fused.reset(q0)
-    ref.reset(q0)
-    q = q0
-    for _ in range(steps):
-        q = np.clip(q + rng.normal(0.0, spread, Q0.shape), K.q_min, K.q_max)
-        a = fused.step(q, d_move)
-        b = ref.step(q, d_move)
-        # Equal values (numpy's SIMD max may pick the other zero of ±0, nothing else).
-        np.testing.assert_array_equal(a, b)
-        np.testing.assert_array_equal(fused.state.values, ref.state.values)
-        assert fused.state.e_zsum == ref.state.e_zsum
-        assert fused.state.z_ref == ref.state.z_ref
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    d_move=st.sampled_from([0.0, -0.001, 0.002]),
-    spread=st.sampled_from([0.0, 0.002, 0.05, 0.5]),
-)
-def test_float_path_equals_the_numpy_step_methods(seed: int, d_move: float, spread: float) -> None:
-    """The proposed controller's fused float update is its numpy methods, value for value."""
-    _run_pair(seed, 8, d_move, spread)
-
-
-def test_float_path_equals_numpy_over_a_long_lift() -> None:
-    _run_pair(7, 400, -0.001, 0.003)
-
-
-def test_overriding_a_step_method_uses_the_numpy_path() -> None:
-    class Doubled(ForceDistributionController):
-        def force_margin(self, s_z: np.ndarray, e_x: np.ndarray) -> np.ndarray:
-            return 2.0 * super().force_margin(s_z, e_x)
-
-    plain = ForceDistributionController(MODEL)
-    doubled = Doubled(MODEL)
-    for ctl in (plain, doubled):
-        ctl.reset(Q0)
-        ctl.step(Q0 + 0.003, -0.001)
-    assert doubled.fused_update([], [], [], [], 0.0) is None
-    np.testing.assert_allclose(doubled.state.f_m, 2.0 * plain.state.f_m, rtol=1e-15, atol=0)
-
-
-@pytest.mark.parametrize("name", NAMES)
-@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
-def test_non_finite_measurements_are_refused(name: str, bad: float) -> None:
-    ctl = make_controller(name, MODEL)
-    ctl.reset(Q0)
-    ctl.step(Q0, 0.0)
-    before = ctl.state
-    q = Q0.copy()
-    q[2, 1] = bad
-    with pytest.raises(MeasurementError, match=r"leg 2 \[1\]"):
-        ctl.step(q, 0.0)
-    with pytest.raises(MeasurementError, match="d_move"):
-        ctl.step(Q0, bad)
-    assert ctl.state is before  # nothing half-done
-    ctl.step(Q0, 0.0)
-    assert ctl.state.tick == before.tick + 1
-
-
-def test_a_controller_computing_nan_is_named() -> None:
-    class Broken(ForceDistributionController):
-        def x_command(self, m: Measurement, s_x: np.ndarray, p_ave_x: np.ndarray) -> np.ndarray:
-            return m.p_dx / 0.0 * 0.0  # NaN
-
-    ctl = Broken(MODEL)
-    ctl.reset(Q0)
-    with np.errstate(all="ignore"), pytest.raises(MeasurementError, match="non-finite foot"):
-        ctl.step(Q0, 0.0)
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_state_is_read_only_and_round_trips(name: str) -> None:
-    ctl = make_controller(name, MODEL)
-    ctl.reset(Q0)
-    ctl.step(Q0 + 0.002, -0.001)
-    s = ctl.state
-    with pytest.raises(ValueError, match="read-only"):
-        s.p_d[0, 0] = 1.0
-    fields = {n: getattr(s, n) for n in (*s.ARRAY_FIELDS, *s.SCALAR_FIELDS)}
-    again = ControllerState.from_arrays(**fields)
-    assert again.identical(s)
-    with pytest.raises(ValueError, match="missing state fields: z_ref"):
-        ControllerState.from_arrays(**{k: v for k, v in fields.items() if k != "z_ref"})
