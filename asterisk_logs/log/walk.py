@@ -29,6 +29,7 @@ from mcap.records import (
 
 from asterisk_logs.log.chunks import Budget, decompress
 from asterisk_logs.log.errors import LogFormatError
+from asterisk_logs.log.resolve import count_messages, resolve_channels
 from asterisk_logs.log.scan import MAX_LOG_TIME_NS, ChannelData, Scan
 from asterisk_logs.log.summary import (
     MAGIC,
@@ -408,63 +409,5 @@ class Walker:
     def _resolve(self) -> None:
         """Channels from the data section, else the summary; counts against the statistics."""
         self._settle_loss()
-        out, summary = self.out, self.summary
-        if summary is not None:
-            for sid, schema in summary.schemas.items():
-                if sid not in out.schemas:
-                    out.schemas[sid] = schema
-                    out.notes.append(f"schema {schema.name!r} taken from the summary")
-            for cid, channel in summary.channels.items():
-                if cid not in self.defined:
-                    self.defined[cid] = channel
-                    self.early.pop(cid, None)
-                    out.notes.append(f"channel {channel.topic!r} taken from the summary")
-        for cid, channel in sorted(self.defined.items()):
-            data = self.by_id.pop(cid, None) or ChannelData(channel, None)
-            data.channel = channel
-            data.schema = out.schemas.get(channel.schema_id)
-            if channel.schema_id and data.schema is None:
-                self.problem(
-                    f"channel {channel.topic!r} refers to schema {channel.schema_id}, "
-                    "which is missing"
-                )
-            out.channels[cid] = data
-        for cid, n in sorted(self.early.items()):
-            if cid in out.channels:
-                self.problem(
-                    f"{n} messages of {out.channels[cid].channel.topic!r} precede its channel "
-                    "record (streaming readers drop them)"
-                )
-        out.unknown = dict(sorted(self.by_id.items()))
-        for cid, data in out.unknown.items():
-            self.problem(f"{len(data.times)} messages of channel id {cid}, which has no record")
-        if out.rejected:
-            self.problem(f"{out.rejected} messages with a log time beyond 2^63 ns (not kept)")
-        self._count(summary)
-
-    def _count(self, summary: Summary | None) -> None:
-        """Messages lost: exact from the statistics, else what the damage showed."""
-        out = self.out
-        stats = summary.statistics if summary is not None else None
-        read = out.message_count + out.rejected
-        if stats is not None and stats.message_count:
-            if read < stats.message_count:
-                self.problem(
-                    f"{stats.message_count - read} of the {stats.message_count} messages the "
-                    "statistics count are missing"
-                )
-            elif read > stats.message_count:
-                self.problem(f"{read} messages read, the statistics count {stats.message_count}")
-            else:
-                for cid, n in sorted(stats.channel_message_counts.items()):
-                    ch = out.channels.get(cid) or out.unknown.get(cid)
-                    have = len(ch.times) if ch is not None else 0
-                    if have != n:
-                        self.problem(
-                            f"channel {cid}: {have} messages read, the statistics count {n}"
-                        )
-            out.messages_lost = max(stats.message_count - read, 0) + out.rejected
-        elif self.unknown_loss:
-            out.messages_lost = None
-        else:
-            out.messages_lost = (out.messages_lost or 0) + out.rejected
+        resolve_channels(self.out, self.summary, self.defined, self.by_id, self.early, self.problem)
+        count_messages(self.out, self.summary, self.unknown_loss, self.problem)
