@@ -13,7 +13,7 @@ from __future__ import annotations
 import array
 import gc
 from collections.abc import Callable
-from typing import TYPE_CHECKING, TypeGuard
+from typing import TypeGuard
 
 import numpy as np
 
@@ -25,9 +25,7 @@ from asterisk_logs.errors import AsteriskError, ControllerError
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.loop import check_states, step_checked
 from replay.errors import ReplayError
-
-if TYPE_CHECKING:
-    from replay.replay import ReplayInputs
+from replay.inputs import ReplayInputs
 
 __all__ = ["FORCED_BLOCK", "Replayed", "check_measurements", "forced", "free", "own_step"]
 

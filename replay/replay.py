@@ -37,7 +37,6 @@ import pandas as pd
 from asterisk_logs.controllers import REGISTRY, NotBuiltinError, make_controller
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SLICES
-from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.log import schema
 from asterisk_logs.log.columns import state_columns
@@ -47,6 +46,7 @@ from asterisk_logs.log.model import recorded_model
 from asterisk_logs.run import split_overrides
 from replay import modes
 from replay.errors import ReplayError
+from replay.inputs import ReplayInputs
 
 __all__ = [
     "ReplayError",
@@ -62,26 +62,6 @@ MODES = ("free", "forced", "resim")
 #: |Δ| above this counts as a divergence in the report (m, rad, 1).
 DEFAULT_TOLERANCE = 1e-9
 _SCALARS = ("e_zsum", "z_ref")
-
-
-@dataclass(frozen=True)
-class ReplayInputs:
-    """What replay needs from a log, as arrays (T ticks with a controller state)."""
-
-    log: Log
-    model: RobotModel
-    q: FloatArray  # (T, 6, 3) measured joint angles of those ticks
-    values: FloatArray  # (T, STATE_SIZE) logged state buffers
-    e_zsum: FloatArray
-    z_ref: FloatArray
-    d_move: FloatArray
-    tick: np.ndarray
-    log_time_ns: np.ndarray
-    controller_ref: str
-    params: dict[str, float]
-    #: (T, 18) the commands step() returned on those ticks (/joint_commands/requested), or
-    #: None for a log without that channel.
-    q_requested: FloatArray | None = None
 
 
 def load_inputs(path: str | Path) -> ReplayInputs:
