@@ -37,41 +37,37 @@ from typing import ClassVar
 
 import numpy as np
 
-from asterisk_logs.backend import CONTROL_PERIOD_NS
 from asterisk_logs.controllers.base import ControllerParams
 from asterisk_logs.controllers.footspace import FootSpaceController
-from asterisk_logs.controllers.previous import ThreeLegController
 from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.gait.params import (
-    _APPROACH,
-    _DONE,
-    _HOLD,
-    _LIFT,
-    _RELIEF_GAIN,
-    _STANCE,
-    _SWING,
-    _TRIM_STEP_M,
-    _UNHOOK,
-    _UNLOAD,
-    LIFT_STEP_M,
     PAIRS,
     PHASES,
-    PREVIOUS_SPEED_M_S,
+    RELIEF_GAIN,
     ROLES,
+    TRIM_STEP_M,
     GaitParams,
     lift_schedule,
 )
+from asterisk_logs.gait.planning import Planner
+from asterisk_logs.gait.state import Cycle, Move
 from asterisk_logs.gait.transfer import LegTransfer
 from asterisk_logs.gait.workspace import crossover_window
-from asterisk_logs.geometry import N_LEGS, UPPER_LEGS
+from asterisk_logs.geometry import N_LEGS
 from asterisk_logs.kinematics import FloatArray, kinematics
 from asterisk_logs.legmath import Flat
+from asterisk_logs.lift import lift_step_m
+from asterisk_logs.phases import GaitPhase, LegRole
 
 __all__ = ["PAIRS", "PHASES", "ROLES", "ClimbGait", "GaitParams"]
 
 
-class ClimbGait(LegTransfer):
-    """The climbing gait around a force-distribution controller (module docstring)."""
+class ClimbGait:
+    """The climbing gait around a force-distribution controller (module docstring).
+
+    Its memory is :attr:`cycle` (phase, roles, rungs, commands) and :attr:`move` (the moving
+    leg's); :attr:`plan` plans where a leg goes and :attr:`mover` moves it.
+    """
 
     params_type: ClassVar[type[GaitParams]] = GaitParams
     #: Names of the per-leg role codes in the state record.
@@ -86,19 +82,11 @@ class ClimbGait(LegTransfer):
         self._tk = self._k.tick
         #: J1 holds its angle and every move is in the leg planes (the controller's j1_hold).
         self._planar = inner.holds_j1
-        dt = CONTROL_PERIOD_NS * 1e-9
-        self._swing_step = self.gait.swing_speed * dt
-        self._approach_step = self.gait.approach_speed * dt
-        step = LIFT_STEP_M
-        if isinstance(inner, ThreeLegController):
-            step = -PREVIOUS_SPEED_M_S * dt
+        step = lift_step_m(inner)
         self.lift_schedule = lift_schedule(self.model.ladder.rung_spacing_m, step, self.gait)
         #: Heights [m] of the cycle's rung in the body frame the legs can work at in phases
         #: 1-4 (the workspace crossover, lowest and highest).
         self.hold_window_m = crossover_window(self.model, self.gait.min_clearance)
-        self._upper = [leg in UPPER_LEGS for leg in range(N_LEGS)]
-        self.events: list[str] = []
-        self.stop_reason: str | None = None
         self._state: ControllerState | None = None
         self.reset_memory()
 
@@ -116,75 +104,53 @@ class ClimbGait(LegTransfer):
         return self._state
 
     @property
-    def phase(self) -> int:
-        """Index into :data:`PHASES` of the current phase."""
-        return self._phase
+    def phase(self) -> GaitPhase:
+        """The current phase."""
+        return self.cycle.phase
 
     @property
     def rungs_climbed(self) -> int:
         """Body lifts completed."""
-        return self._climbed
+        return self.cycle.climbed
+
+    @property
+    def stop_reason(self) -> str | None:
+        """Why the gait ended ("done", "gait fault: ..."), or None while it runs."""
+        return self.cycle.stop_reason
+
+    @stop_reason.setter
+    def stop_reason(self, value: str | None) -> None:
+        self.cycle.stop_reason = value
+
+    @property
+    def events(self) -> list[str]:
+        """Gait events not yet drained."""
+        return self.cycle.events
 
     def reset_memory(self) -> None:
         """Forget everything: the first lift (phase 5) comes first, no commands yet."""
-        self._phase = _LIFT
-        self._phase_tick = -1
-        self._lift_tick = 0
-        self._tick = 0
-        self._climbed = 0
-        self._p_d: Flat = []
-        self._q_cmd: Flat = []
-        self._role = [_STANCE] * N_LEGS
-        self._rung = [0 if u else -1 for u in self._upper]  # relative to this cycle's top rung
-        self._pair_at = 0
-        self._seating: dict[int, list[float]] = {}
-        self._reseat: list[int] = []
-        self._slack = [0.0] * N_LEGS
-        self._squeezers: set[int] = set()
-        self._path: list[tuple[float, float]] = []
-        self._sub_tick = 0
-        self._quiet = 0
-        self._approach_dir = (0.0, 0.0)
-        self._baseline = 0.0
-        self._baseline_across = 0.0
-        self._trim = 0.0
-        self._unhook_try = 0
-        self._backing = False
-        self._replan = False
-        self._exit_base = (0.0, 0.0)
-        self._s0 = 0.0
-        self._press = 0
-        self._press_across = 0.0
-        self._press_s = 0.0
-        self._rung_point = (0.0, 0.0)
-        self._aim = (0.0, 0.0)
-        self._s = 0.0
-        self._tries = 0
-        self._strikes = 0
-        self._catch_side = 1.0
-        self._catch_base = 0.0
-        self._shift = 1.0
-        self._retract = False
-        self.stop_reason = None
-        self.events = []
+        self.cycle = Cycle()
+        self.move = Move()
+        self.plan = Planner(
+            self.gait,
+            model=self.model,
+            tk=self._tk,
+            planar=self._planar,
+            cycle=self.cycle,
+            move=self.move,
+        )
+        self.mover = LegTransfer(self.plan)
 
     def reset(self, q_measured: FloatArray) -> None:
         """Start from the measured posture, hooked as before a lift (paper-lift's start)."""
         self.reset_memory()
         q = np.asarray(q_measured, dtype=np.float64).ravel().tolist()
-        self._q_cmd = list(q)
-        self._p_d = self._tk.feet(q)
-
-    def restore(self, state: ControllerState) -> None:
-        """Forced replay of a gait is not defined: its memory is more than the logged record."""
-        raise NotImplementedError(
-            "the climbing gait cannot be restored from one logged record: replay climbs in "
-            "free or resim mode"
-        )
+        self.cycle.q_cmd = list(q)
+        self.cycle.p_d = self._tk.feet(q)
 
     def drain_events(self) -> list[str]:
         """Gait events since the last call (releases, seatings, faults), for ``/events``."""
-        out, self.events = self.events, []
+        out, self.cycle.events = self.cycle.events, []
         return out
 
     # ------------------------------------------------------------ step
@@ -193,25 +159,25 @@ class ClimbGait(LegTransfer):
         q = np.asarray(q_measured, dtype=np.float64)
         if q.shape != (N_LEGS, 3):
             raise ValueError(f"q_measured must have shape (6, 3), got {q.shape}")
-        if not self._p_d:
+        if not self.cycle.p_d:
             self.reset(q)
         q_flat = q.ravel().tolist()
-        if self._phase == _LIFT:
+        if self.cycle.phase == GaitPhase.LIFT:
             return self._lift_step(q)
         feet, support = self._tk.forward(q_flat)
-        e = [a - b for a, b in zip(self._p_d, feet, strict=True)]
-        if self._phase in (1, 2, 3) and self.stop_reason is None:
-            self._transfer_tick(feet, support, e)
-        elif self._phase == _HOLD:
+        e = [a - b for a, b in zip(self.cycle.p_d, feet, strict=True)]
+        if GaitPhase.LEFT <= self.cycle.phase <= GaitPhase.RIGHT and self.stop_reason is None:
+            self.mover.transfer_tick(feet, support, e)
+        elif self.cycle.phase == GaitPhase.HOLD:
             self._seat_tick(feet, support, e)
         self._regulate(feet, support, e)
-        target = list(self._p_d)
+        target = list(self.cycle.p_d)
         if self._planar:  # J1 held at its command (paper IV-A), the feet in those planes
-            q_cmd, reachable = self._tk.inverse(target, self._q_cmd[0::3], True)
+            q_cmd, reachable = self._tk.inverse(target, self.cycle.q_cmd[0::3], True)
         else:
             q_cmd, reachable = self._tk.inverse(target, q_flat[0::3])
-        self._q_cmd = q_cmd
-        stance = [1.0 if r == _STANCE else 0.0 for r in self._role]
+        self.cycle.q_cmd = q_cmd
+        stance = [1.0 if r == LegRole.STANCE else 0.0 for r in self.cycle.role]
         e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
         values = [
             *feet,
@@ -244,39 +210,39 @@ class ClimbGait(LegTransfer):
         from the base the hook would slide off its rung), and not beyond an x error of r.
         Paused while a hook leaves or meets its rung, so the rung keeps still for it.
         """
-        if _UNHOOK in self._role or _APPROACH in self._role:
+        if LegRole.UNHOOK in self.cycle.role or LegRole.APPROACH in self.cycle.role:
             return
         g = self.gait
         limit = g.free_travel
-        ladder = self._ladder(feet, e, support, -1)
+        ladder = self.plan.ladder(feet, e, support, -1)
         sag = ladder.at(0, 0.0)[1] - self._hold_height()
         dz = -g.hold_gain_z * sag
         d = self.model.ladder.body_distance_m
         for leg in range(N_LEGS):
-            if self._role[leg] != _STANCE or leg in self._seating:
+            if self.cycle.role[leg] != LegRole.STANCE or leg in self.cycle.seating:
                 continue
             i = 3 * leg
             s_dx, s_dz = support[2 * leg], support[2 * leg + 1]
             loaded = math.hypot(e[i], e[i + 2]) > g.release_error
-            if leg in self._squeezers:  # lets its load go, and holds
+            if leg in self.cycle.squeezers:  # lets its load go, and holds
                 if loaded:
-                    self._p_d[i] -= _RELIEF_GAIN * e[i]
-                    self._p_d[i + 2] -= _RELIEF_GAIN * e[i + 2]
+                    self.cycle.p_d[i] -= RELIEF_GAIN * e[i]
+                    self.cycle.p_d[i + 2] -= RELIEF_GAIN * e[i + 2]
                 continue
             # A foot that carries no load moves nothing but its hook: it may take up the U's
             # play, then it stops (farther, it would drag its hook off the rung).
             if loaded:
-                self._slack[leg] = 0.0
-            free = limit <= 0 or self._slack[leg] < limit
+                self.cycle.slack[leg] = 0.0
+            free = limit <= 0 or self.cycle.slack[leg] < limit
             # A foot moved towards the base of its U presses the rung and moves the body; moved
             # the other way, or along the U, it would only slide its hook on the rung.
             if abs(s_dz) >= 0.5 and dz * s_dz < 0 and abs(e[i + 2]) < g.hold_error_limit and free:
-                self._p_d[i + 2] += dz
-                self._slack[leg] += abs(dz)
+                self.cycle.p_d[i + 2] += dz
+                self.cycle.slack[leg] += abs(dz)
             push = g.hold_gain_x * (d - feet[i])
             if abs(s_dx) >= 0.5 and push * s_dx < 0 and abs(e[i]) < g.hold_error_limit and free:
-                self._p_d[i] += push
-                self._slack[leg] += abs(push)
+                self.cycle.p_d[i] += push
+                self.cycle.slack[leg] += abs(push)
 
     def _seat_tick(self, feet: Flat, support: Flat, e: Flat) -> None:
         """Phase 1: every hook that carries no load presses onto the base of its U.
@@ -291,40 +257,45 @@ class ClimbGait(LegTransfer):
         ``hold_ticks``, and until the presses and those moves are done.
         """
         g = self.gait
-        if self._phase_tick == -1:  # the first sample of the phase
-            self._slack = [0.0] * N_LEGS
-            self._squeezers = self._find_squeezers(support, e)
-        if self._phase_tick == -1 and g.seat_travel > 0:
+        if self.cycle.phase_tick == -1:  # the first sample of the phase
+            self.cycle.slack = [0.0] * N_LEGS
+            self.cycle.squeezers = self._find_squeezers(support, e)
+        if self.cycle.phase_tick == -1 and g.seat_travel > 0:
             for leg in range(N_LEGS):
                 i = 3 * leg
-                if self._role[leg] == _STANCE and math.hypot(e[i], e[i + 2]) < g.release_error:
+                if (
+                    self.cycle.role[leg] == LegRole.STANCE
+                    and math.hypot(e[i], e[i + 2]) < g.release_error
+                ):
                     sx, sz = support[2 * leg], support[2 * leg + 1]
-                    self._seating[leg] = [sx, sz, -(e[i] * sx + e[i + 2] * sz), 0.0]
-        for leg, (sx, sz, base, moved) in list(self._seating.items()):
+                    self.cycle.seating[leg] = [sx, sz, -(e[i] * sx + e[i + 2] * sz), 0.0]
+        for leg, (sx, sz, base, moved) in list(self.cycle.seating.items()):
             i = 3 * leg
             against = -(e[i] * sx + e[i + 2] * sz)
             if against - base > g.seat_error:
-                self.events.append(f"gait: leg {leg} pressed onto its rung ({moved * 1e3:.1f} mm)")
-                del self._seating[leg]
+                self.cycle.events.append(
+                    f"gait: leg {leg} pressed onto its rung ({moved * 1e3:.1f} mm)"
+                )
+                del self.cycle.seating[leg]
             elif moved >= g.seat_travel:  # (the step that passes it included)
-                self.events.append(
+                self.cycle.events.append(
                     f"gait: leg {leg} met no rung within {moved * 1e3:.0f} mm: hooks it again"
                 )
-                del self._seating[leg]
-                self._reseat.append(leg)
+                del self.cycle.seating[leg]
+                self.cycle.reseat.append(leg)
             else:
-                step = self._approach_step
-                self._p_d[i] -= step * sx
-                self._p_d[i + 2] -= step * sz
-                self._seating[leg][3] = moved + step
-        if self._seating:
+                step = self.plan.approach_step
+                self.cycle.p_d[i] -= step * sx
+                self.cycle.p_d[i + 2] -= step * sz
+                self.cycle.seating[leg][3] = moved + step
+        if self.cycle.seating:
             return
         if self.stop_reason is not None:
             return
-        if self._reseat:
-            self._move_leg(self._reseat[0], feet, support, e)
-        elif self._phase_tick + 1 >= g.hold_ticks:
-            self._enter(1)
+        if self.cycle.reseat:
+            self.mover.move_leg(self.cycle.reseat[0], feet, support, e)
+        elif self.cycle.phase_tick + 1 >= g.hold_ticks:
+            self.cycle.enter(GaitPhase.LEFT)
 
     def _find_squeezers(self, support: Flat, e: Flat) -> set[int]:
         """Holding legs that pull their rung against the leg that carries it (phase 1 start).
@@ -342,14 +313,14 @@ class ClimbGait(LegTransfer):
         found = {
             leg
             for leg in range(N_LEGS)
-            if self._role[leg] == _STANCE
+            if self.cycle.role[leg] == LegRole.STANCE
             and support[2 * leg + 1] <= -0.5
             and math.hypot(e[3 * leg], e[3 * leg + 2]) > g.squeeze_error
         }
         if found:
             legs = ", ".join(str(leg) for leg in sorted(found))
             who = f"legs {legs} pull their" if len(found) > 1 else f"leg {legs} pulls its"
-            self.events.append(f"gait: {who} rung against its carrier: let go")
+            self.cycle.events.append(f"gait: {who} rung against its carrier: let go")
         return found
 
     def _hold_height(self) -> float:
@@ -357,10 +328,10 @@ class ClimbGait(LegTransfer):
         gets ready to leave that rung (it reaches down to it), 1 mm from the window's top, and
         while a lower leg goes to it (it reaches up), 1 mm from the bottom."""
         lo, hi = self.hold_window_m
-        for leg, role in enumerate(self._role):
-            if role in (_UNLOAD, _UNHOOK) and self._upper[leg]:
+        for leg, role in enumerate(self.cycle.role):
+            if role in (LegRole.UNLOAD, LegRole.UNHOOK) and self.cycle.upper[leg]:
                 return hi - 0.001
-            if role in (_SWING, _APPROACH) and not self._upper[leg]:
+            if role in (LegRole.SWING, LegRole.APPROACH) and not self.cycle.upper[leg]:
                 return lo + 0.001
         return 0.5 * (lo + hi)
 
@@ -368,24 +339,25 @@ class ClimbGait(LegTransfer):
         self, values: FloatArray, f_x1: float, f_x2: float, e_zsum: float, d: float, z: float
     ) -> None:
         self._state = ControllerState(
-            self._tick, values, f_x1, f_x2, e_zsum, d, z, self._phase, tuple(self._role)
+            self.cycle.tick,
+            values,
+            f_x1,
+            f_x2,
+            e_zsum,
+            d,
+            z,
+            self.cycle.phase,
+            tuple(self.cycle.role),
         )
-        self._tick += 1
-        self._phase_tick += 1
-
-    def _enter(self, phase: int) -> None:
-        self._phase = phase
-        self._lift_tick = 0
-        self._phase_tick = -1  # _record counts the entering tick as 0
-        self._pair_at = 0
-        self.events.append(f"gait: phase {PHASES[phase]} (cycle {self._climbed + 1})")
+        self.cycle.tick += 1
+        self.cycle.phase_tick += 1
 
     # ------------------------------------------------------------ phase 5
     def _lift_step(self, q: FloatArray) -> FloatArray:
-        k = self._lift_tick  # samples of the wrapped controller in this lift
+        k = self.cycle.lift_tick  # samples of the wrapped controller in this lift
         if k == 0:  # it takes over from servos holding the gait's last goals
-            self.inner.reset(q, np.array(self._q_cmd).reshape(N_LEGS, 3))
-        self._lift_tick += 1
+            self.inner.reset(q, np.array(self.cycle.q_cmd).reshape(N_LEGS, 3))
+        self.cycle.lift_tick += 1
         sched = self.lift_schedule
         d_move = sched[k] if k < len(sched) else 0.0
         settling = k >= len(sched) - int(self.gait.settle_ticks)
@@ -393,27 +365,27 @@ class ClimbGait(LegTransfer):
             # Finish at the height the next transfers work at: the rung the upper legs now
             # hold at the middle of the crossover window, as the hooks locate it.
             st0 = self._state
-            ladder = self._ladder(
+            ladder = self.plan.ladder(
                 st0.p.ravel().tolist(), st0.e.ravel().tolist(), st0.s_d.ravel().tolist(), -1
             )
             lo, hi = self.hold_window_m
-            top = max(self._rung[leg] for leg in range(N_LEGS) if self._upper[leg])
+            top = max(self.cycle.rung[leg] for leg in range(N_LEGS) if self.cycle.upper[leg])
             off = ladder.at(top, 0.0)[1] - 0.5 * (lo + hi)
-            d_move = -max(-_TRIM_STEP_M, min(_TRIM_STEP_M, 0.1 * off))
+            d_move = -max(-TRIM_STEP_M, min(TRIM_STEP_M, 0.1 * off))
         q_cmd = self.inner.step(q, d_move)
         st = self.inner.state
-        self._q_cmd = q_cmd.ravel().tolist()
-        self._p_d = st.p_d.ravel().tolist()
+        self.cycle.q_cmd = q_cmd.ravel().tolist()
+        self.cycle.p_d = st.p_d.ravel().tolist()
         self._record(np.array(st.values), st.f_x1, st.f_x2, st.e_zsum, st.d_move, st.z_ref)
         if k + 1 >= len(sched):
-            self._climbed += 1
-            self._rung = [0 if u else -1 for u in self._upper]
-            self.events.append(f"gait: body lifted, {self._climbed} rung(s) climbed")
-            if self._climbed >= self.gait.rungs:
-                self._enter(_DONE)
+            self.cycle.climbed += 1
+            self.cycle.rung = [0 if u else -1 for u in self.cycle.upper]
+            self.cycle.events.append(f"gait: body lifted, {self.cycle.climbed} rung(s) climbed")
+            if self.cycle.climbed >= self.gait.rungs:
+                self.cycle.enter(GaitPhase.DONE)
                 self.stop_reason = "done"
             else:
-                self._enter(_HOLD)
+                self.cycle.enter(GaitPhase.HOLD)
         return self.state.q_cmd
 
     # ------------------------------------------------------------ phases 2-4

@@ -7,12 +7,12 @@ from typing import ClassVar
 
 from asterisk_logs.controllers.base import ControllerParams, param
 from asterisk_logs.errors import ParameterError
+from asterisk_logs.lift import lift_moves
+from asterisk_logs.phases import GaitPhase, LegRole
 
 __all__ = [
-    "LIFT_STEP_M",
     "PAIRS",
     "PHASES",
-    "PREVIOUS_SPEED_M_S",
     "ROLES",
     "GaitParams",
     "lift_schedule",
@@ -20,38 +20,32 @@ __all__ = [
 ]
 
 #: Phase names (the log's /controller/state ``phase`` indexes them).
-PHASES = ("hold", "left", "mid", "right", "lift", "done")
+PHASES = tuple(p.name.lower() for p in GaitPhase)
 #: Per-leg roles (the log's ``role`` codes index them).
-ROLES = ("stance", "unload", "unhook", "swing", "approach")
+ROLES = tuple(r.name.lower() for r in LegRole)
 #: The legs of phases 2-4, upper leg first.
 PAIRS = ((1, 2), (0, 3), (5, 4))
-_HOLD, _LIFT, _DONE = 0, 4, 5
-_STANCE, _UNLOAD, _UNHOOK, _SWING, _APPROACH = range(5)
 OURS = "ours (gait design, docs/gait.md)"
 #: Farthest the rung of a released hook is taken to lie from the hook's centre towards the
 #: U's mouth [m] (about half the prongs' length past the rung axis).
-_CHANNEL_M = 0.008
+CHANNEL_M = 0.008
 #: Largest body motion per sample while the lift settles onto the transfer height [m].
-_TRIM_STEP_M = 0.0005
+TRIM_STEP_M = 0.0005
 #: Knee bend [rad] an unhooking leg keeps (or the bend it has, if less): 15 deg.
-_MIN_BEND_RAD = 0.26
+MIN_BEND_RAD = 0.26
 #: Samples over which a released foot rises by ``unload_rise``.
-_RISE_TICKS = 20
+RISE_TICKS = 20
 #: Tries to unhook a leg: the U's exit shifted across by these multiples of ``hook_play``,
 #: towards the side the first catch showed the rung on (in line, 1, 2, then the other side).
-_UNHOOK_SHIFTS = (0.0, 1.0, 2.0, -1.0, -2.0)
+UNHOOK_SHIFTS = (0.0, 1.0, 2.0, -1.0, -2.0)
 #: Fresh swing plans after a swinging hook struck something, before the gait stops.
-_SWING_REPLANS = 2
+SWING_REPLANS = 2
 #: Per sample, the share of its error a squeezing leg lets go (squeeze_error).
-_RELIEF_GAIN = 0.05
+RELIEF_GAIN = 0.05
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
-_PRESS_TICKS = 5
+PRESS_TICKS = 5
 #: Samples a leg waits, released or at its approach point, before its hook moves near a rung.
-_SETTLE_TICKS = 10
-#: Paper IV-D: d_move of the proposed method during the lift [m per sample].
-LIFT_STEP_M = -0.001
-#: Paper IV-E.2: the previous method's reference speed [m/s].
-PREVIOUS_SPEED_M_S = 0.067
+SETTLE_TICKS = 10
 
 
 @dataclass(frozen=True)
@@ -74,8 +68,8 @@ class GaitParams(ControllerParams):
     side_clearance: float = param(
         0.036,
         "m",
-        OURS + ": hook centre to rung axis when passing a rung (the prongs reach 15 mm, the "
-        "rung 6 mm, 15 mm to spare for the rung estimate)",
+        OURS
+        + ": hook centre to rung axis when passing a rung (prongs 15 mm, rung 6 mm, 15 to spare)",
     )
     hook_play: float = param(
         0.0025,
@@ -94,8 +88,7 @@ class GaitParams(ControllerParams):
     seat_depth: float = param(
         0.007,
         "m",
-        OURS + ": contact farther out than this from the rung estimate is a prong's tip "
-        "striking the rung (the prongs reach 11 mm past the rung axis), not the U's base",
+        OURS + ": contact farther from the rung estimate is a prong tip, not the U's base",
     )
     search_step: float = param(
         0.0035,
@@ -130,26 +123,18 @@ class GaitParams(ControllerParams):
     free_travel: float = param(
         0.005,
         "m",
-        OURS + ": farthest the hold law moves a foot that carries no load (E < release_error): "
-        "it takes up the U's play (2 hook_play), no more; farther the hook would leave its rung; "
-        "0: no limit",
+        OURS + ": farthest the hold law moves an unloaded foot (the U's play); 0: no limit",
     )
     seat_travel: float = param(
         0.012,
         "m",
-        OURS + ": in phase 1 an unloaded hook presses onto its U's base, this far at most (the "
-        "rung may lie anywhere from the U's mouth, 8 mm out, to its base, 2.5 mm in); 0: no "
-        "presses",
+        OURS + ": phase 1: farthest an unloaded hook presses towards its U's base; 0: none",
     )
 
     squeeze_error: float = param(
         0.003,
         "m",
-        OURS + ": at the start of phase 1, a holding leg that cannot carry the weight (its "
-        "supporting direction within 60 deg of downwards) with an error above this pulls its "
-        "rung against the leg that carries it (the proposed lift leaves legs 2 and 4 so at "
-        "340 mm, and leg 3's J3 then stalls): it lets that load go and pushes no more until "
-        "it moves; 0: never",
+        OURS + ": phase 1: a leg that cannot carry weight lets go an error above this; 0: never",
     )
 
     #: Logs recorded before these parameters existed ran without them.
@@ -192,7 +177,5 @@ def max_tries(g: GaitParams) -> int:
 
 def lift_schedule(spacing_m: float, step_m: float, g: GaitParams) -> tuple[float, ...]:
     """d_move of phase 5: still samples, the lift of one spacing at ``step_m``, settling."""
-    full = int(spacing_m // -step_m)
-    rest = spacing_m - full * -step_m
-    moves = [step_m] * full + ([-rest] if rest > 1e-12 else [])
-    return (0.0,) * int(g.still_ticks) + tuple(moves) + (0.0,) * int(g.settle_ticks)
+    moves = lift_moves(spacing_m, step_m)
+    return (0.0,) * int(g.still_ticks) + moves + (0.0,) * int(g.settle_ticks)

@@ -49,13 +49,17 @@ def test_the_phase_and_role_enums_name_the_gaits_codes() -> None:
 def test_the_lift_is_defined_once(model: RobotModel) -> None:
     from asterisk_logs import lift  # noqa: PLC0415
     from asterisk_logs.gait import params  # noqa: PLC0415
+    from asterisk_logs.gait.climb import ClimbGait  # noqa: PLC0415
 
-    # The gait's copies (until it imports these) hold the same values.
-    assert params.LIFT_STEP_M == lift.LIFT_STEP_M
-    assert params.PREVIOUS_SPEED_M_S == lift.PREVIOUS_SPEED_M_S
+    assert not hasattr(params, "LIFT_STEP_M") and not hasattr(params, "PREVIOUS_SPEED_M_S")
     step = lift.lift_step_m(make_controller("previous", model))
-    assert step == -params.PREVIOUS_SPEED_M_S * (17_600_000 * 1e-9)
+    assert step == -lift.PREVIOUS_SPEED_M_S * (17_600_000 * 1e-9)
     assert lift.lift_step_m(make_controller("proposed", model)) == lift.LIFT_STEP_M
+    # The gait's phase 5 is the scenario's lift between its own still and settling samples.
+    gait = ClimbGait(make_controller("previous", model))
+    g = gait.gait
+    moves = gait.lift_schedule[int(g.still_ticks) : len(gait.lift_schedule) - int(g.settle_ticks)]
+    assert moves == lift.lift_moves(model.ladder.rung_spacing_m, step)
 
 
 def test_the_state_builders_follow_the_layout() -> None:

@@ -19,6 +19,7 @@ from asterisk_logs.gait.swing import LadderEstimate, locate_ladder, sample_path,
 from asterisk_logs.gait.workspace import crossover_window
 from asterisk_logs.geometry import UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import Kinematics
+from asterisk_logs.phases import GaitPhase, LegRole
 from asterisk_logs.scenarios import SCENARIOS, prepare
 
 TRUE = LadderEstimate(0.104, 0.04, 0.03, -0.002, -0.02, math.sqrt(1 - 0.03**2), 0.3)
@@ -142,8 +143,7 @@ def test_gait_starts_with_the_lift_and_records_phase_and_roles(model: RobotModel
     st = gait.state
     assert PHASES[st.phase] == "lift" and st.role == (0,) * 6 and ROLES[0] == "stance"
     assert q.shape == (6, 3) and gait.rungs_climbed == 0 and gait.stop_reason is None
-    with pytest.raises(NotImplementedError, match="free or resim"):
-        gait.restore(st)
+    assert not hasattr(gait, "restore")  # its memory is more than one logged record
     assert set(UPPER_LEGS) == {0, 1, 5}
 
 
@@ -153,11 +153,11 @@ def _swinging_leg_struck(model: RobotModel, strikes: int) -> ClimbGait:
     q0 = lift_postures(model, 2).q[0]
     gait.reset(q0)
     gait.step(q0)  # the first record
-    gait._phase = PHASES.index("left")
-    gait._role[1] = ROLES.index("swing")
-    gait._path = [(gait._p_d[3], gait._p_d[5])] * 50
-    gait._strikes = strikes
-    gait._p_d[3] += 0.010
+    gait.cycle.phase = GaitPhase.LEFT
+    gait.cycle.role[1] = LegRole.SWING
+    gait.move.path = [(gait.cycle.p_d[3], gait.cycle.p_d[5])] * 50
+    gait.move.strikes = strikes
+    gait.cycle.p_d[3] += 0.010
     gait.step(q0)
     return gait
 
@@ -167,7 +167,7 @@ def test_a_struck_swing_stops_at_the_foot_and_plans_again(model: RobotModel) -> 
     assert gait.stop_reason is None
     assert any("leg 1 struck something while swinging" in e for e in gait.drain_events())
     measured = gait._tk.feet(lift_postures(model, 2).q[0].ravel().tolist())
-    assert gait._replan and gait._path == [] and gait._strikes == 1
+    assert gait.move.replan and gait.move.path == [] and gait.move.strikes == 1
     assert gait.state.p_d[1, 0] == pytest.approx(measured[3], abs=1e-9)  # no longer pushing
     assert gait.state.p_d[1, 2] == pytest.approx(measured[5], abs=1e-9)
 
@@ -185,15 +185,15 @@ def test_a_caught_unhook_tries_the_side_its_error_points_to(model: RobotModel, s
     q0 = lift_postures(model, 2).q[0]
     gait.reset(q0)
     gait.step(q0)
-    gait._phase = PHASES.index("left")
-    gait._role[1] = ROLES.index("unhook")
-    gait._sub_tick = 100  # past the settling samples
+    gait.cycle.phase = GaitPhase.LEFT
+    gait.cycle.role[1] = LegRole.UNHOOK
+    gait.move.sub_tick = 100  # past the settling samples
     _, support = gait._tk.forward(q0.ravel().tolist())
     sx, sz = support[2], support[3]
-    gait._p_d[3] += side * 0.010 * -sz  # 10 mm across the U (direction (-s_dz, s_dx))
-    gait._p_d[5] += side * 0.010 * sx
+    gait.cycle.p_d[3] += side * 0.010 * -sz  # 10 mm across the U (direction (-s_dz, s_dx))
+    gait.cycle.p_d[5] += side * 0.010 * sx
     gait.step(q0)
-    assert gait.stop_reason is None and gait._backing and gait._catch_side == side
+    assert gait.stop_reason is None and gait.move.backing and gait.move.catch_side == side
     assert any("leg 1 caught on its rung: backs in, tries aside" in e for e in gait.events)
 
 
@@ -203,7 +203,7 @@ def _holding(model: RobotModel, **gait: float) -> ClimbGait:
     q1 = lift_postures(model, 2).q[1]
     g.reset(q1)
     g.step(q1)  # the first record
-    g._enter(PHASES.index("hold"))
+    g.cycle.enter(GaitPhase.HOLD)
     return g
 
 
@@ -219,11 +219,11 @@ def test_phase_1_presses_each_unloaded_hook_onto_its_base(model: RobotModel) -> 
         pressed += [e for e in g.drain_events() if "pressed onto its rung" in e]
         if pressed:
             break
-    assert len(pressed) == 6 and not g._reseat and not g._seating
+    assert len(pressed) == 6 and not g.cycle.reseat and not g.cycle.seating
     for leg in range(6):
         i = 3 * leg
         sx, sz = support[2 * leg], support[2 * leg + 1]
-        moved = (g._p_d[i] - feet[i], g._p_d[i + 2] - feet[i + 2])
+        moved = (g.cycle.p_d[i] - feet[i], g.cycle.p_d[i + 2] - feet[i + 2])
         along = -(moved[0] * sx + moved[1] * sz)  # towards the U's base
         assert g.gait.seat_error < along < g.gait.seat_error + 0.002
         assert abs(moved[0] * -sz + moved[1] * sx) < 1e-4  # not across (the height law: 0.02 mm)
@@ -233,19 +233,23 @@ def test_a_hook_that_meets_no_rung_is_hooked_again(model: RobotModel) -> None:
     """Feet that follow their commands met nothing within seat_travel: the legs go back onto
     their own rungs one at a time (unload first), the rung count unchanged."""
     g = _holding(model)
-    rungs = list(g._rung)
+    rungs = list(g.cycle.rung)
     for _ in range(40):
-        if g._reseat:
+        if g.cycle.reseat:
             break
         g.step(g.state.q_cmd)  # the feet follow: no rung
     events = g.drain_events()
     assert (
         sum(bool(re.search(r"met no rung within 1[23] mm: hooks it again", e)) for e in events) == 6
     )
-    assert g._reseat == [0, 1, 2, 3, 4, 5]
+    assert g.cycle.reseat == [0, 1, 2, 3, 4, 5]
     g.step(g.state.q_cmd)
-    assert g._role[0] == ROLES.index("unload") and g._rungs_up(0) == 0 and g._rungs_up(1) == 1
-    assert g._rung == rungs and PHASES[g.phase] == "hold"
+    assert (
+        g.cycle.role[0] == ROLES.index("unload")
+        and g.plan.rungs_up(0) == 0
+        and g.plan.rungs_up(1) == 1
+    )
+    assert g.cycle.rung == rungs and PHASES[g.phase] == "hold"
     quiet = _holding(model, seat_travel=0.0)  # no presses: straight on to phase 2
     for _ in range(40):
         quiet.step(quiet.state.q_cmd)
@@ -263,10 +267,10 @@ def test_the_hold_law_moves_an_unloaded_foot_only_through_its_play(
     q1 = lift_postures(model, 2).q[1].ravel().tolist()
     feet, support = g._tk.forward(q1)
     feet = [f + 0.010 if k % 3 == 2 else f for k, f in enumerate(feet)]  # rungs 10 mm high
-    g._p_d = list(feet)
+    g.cycle.p_d = list(feet)
     for _ in range(200):
         g._regulate(feet, support, [0.0] * 18)
-    moved = max(abs(a - b) for a, b in zip(g._p_d, feet, strict=True))
+    moved = max(abs(a - b) for a, b in zip(g.cycle.p_d, feet, strict=True))
     if free_travel > 0:
         assert free_travel <= moved < free_travel + 0.001
     else:
@@ -277,7 +281,7 @@ def test_a_hook_put_back_on_its_rung_rests_where_it_seated(model: RobotModel) ->
     """The end of a reseat: the guarded approach of leg 2 meets the U's base (pressed 5 mm,
     held). Its rung count and the pair counter stay, its command goes to its measured foot (no
     press, no internal force), and phase 2 follows."""
-    from asterisk_logs.gait.params import _PRESS_TICKS  # noqa: PLC0415
+    from asterisk_logs.gait.params import PRESS_TICKS  # noqa: PLC0415
 
     g = _holding(model, seat_travel=0.0)
     q1 = lift_postures(model, 2).q[1]
@@ -285,21 +289,25 @@ def test_a_hook_put_back_on_its_rung_rests_where_it_seated(model: RobotModel) ->
     g.step(q1)  # the first sample of phase 1
     leg, i = 2, 6
     sx, sz = support[4], support[5]
-    g._reseat = [leg]
-    g._role[leg] = ROLES.index("approach")
-    g._approach_dir = (sx, sz)
-    g._sub_tick, g._s, g._baseline, g._press = 100, 0.0, 0.0, _PRESS_TICKS
-    g._p_d[i] = feet[i] - 0.005 * sx  # pressed 5 mm onto the base
-    g._p_d[i + 2] = feet[i + 2] - 0.005 * sz
-    g._press_across = (g._p_d[i] - feet[i]) * -sz + (g._p_d[i + 2] - feet[i + 2]) * sx
-    g._q_cmd, _ = g._tk.inverse(list(g._p_d), g._q_cmd[0::3])  # the servos hold the press
-    rungs = list(g._rung)
+    g.cycle.reseat = [leg]
+    g.cycle.role[leg] = LegRole.APPROACH
+    g.move.approach_dir = (sx, sz)
+    g.move.sub_tick, g.move.s, g.move.baseline, g.move.press = 100, 0.0, 0.0, PRESS_TICKS
+    g.cycle.p_d[i] = feet[i] - 0.005 * sx  # pressed 5 mm onto the base
+    g.cycle.p_d[i + 2] = feet[i + 2] - 0.005 * sz
+    g.move.press_across = (g.cycle.p_d[i] - feet[i]) * -sz + (g.cycle.p_d[i + 2] - feet[i + 2]) * sx
+    g.cycle.q_cmd, _ = g._tk.inverse(
+        list(g.cycle.p_d), g.cycle.q_cmd[0::3]
+    )  # the servos hold the press
+    rungs = list(g.cycle.rung)
     g.step(q1)
     assert any(f"leg {leg} seated on rung -1" in e for e in g.drain_events())
-    assert g._reseat == [] and g._role[leg] == ROLES.index("stance") and g._pair_at == 0
-    assert g._rung == rungs
+    assert (
+        g.cycle.reseat == [] and g.cycle.role[leg] == ROLES.index("stance") and g.cycle.pair_at == 0
+    )
+    assert g.cycle.rung == rungs
     # At its foot (the height law may have moved it 0.3 mm since): not pressing 5 mm.
-    assert math.hypot(g._p_d[i] - feet[i], g._p_d[i + 2] - feet[i + 2]) < 0.001
+    assert math.hypot(g.cycle.p_d[i] - feet[i], g.cycle.p_d[i + 2] - feet[i + 2]) < 0.001
     for _ in range(40):
         g.step(q1)
     assert PHASES[g.phase] == "left"
@@ -307,12 +315,12 @@ def test_a_hook_put_back_on_its_rung_rests_where_it_seated(model: RobotModel) ->
 
 def test_a_fault_in_phase_1_stops_the_gait_there(model: RobotModel) -> None:
     g = _holding(model)
-    while len(g._reseat) < 6:  # the feet follow their commands: every hook met nothing
+    while len(g.cycle.reseat) < 6:  # the feet follow their commands: every hook met nothing
         g.step(g.state.q_cmd)
-    g._fault("test")
+    g.cycle.fault("test")
     for _ in range(40):
         g.step(g.state.q_cmd)
-    assert PHASES[g.phase] == "hold" and g._reseat == [] and not g._seating
+    assert PHASES[g.phase] == "hold" and g.cycle.reseat == [] and not g.cycle.seating
 
 
 @pytest.mark.parametrize("squeeze_error", [0.003, 0.0])
@@ -327,25 +335,27 @@ def test_a_leg_that_pulls_its_rung_against_the_carrier_lets_go(
     feet, support = g._tk.forward(q1.ravel().tolist())
     down = [leg for leg in range(6) if support[2 * leg + 1] <= -0.5]
     assert down == [2, 4]  # in this posture
-    g._p_d = list(feet)
+    g.cycle.p_d = list(feet)
     for leg in (*down, 3):  # each presses its rung towards its U's base, 4 mm
-        g._p_d[3 * leg] -= 0.004 * support[2 * leg]
-        g._p_d[3 * leg + 2] -= 0.004 * support[2 * leg + 1]
+        g.cycle.p_d[3 * leg] -= 0.004 * support[2 * leg]
+        g.cycle.p_d[3 * leg + 2] -= 0.004 * support[2 * leg + 1]
     for _ in range(80):
         g.step(q1)
     events = g.drain_events()
 
     def error(leg: int) -> float:
-        return math.hypot(g._p_d[3 * leg] - feet[3 * leg], g._p_d[3 * leg + 2] - feet[3 * leg + 2])
+        return math.hypot(
+            g.cycle.p_d[3 * leg] - feet[3 * leg], g.cycle.p_d[3 * leg + 2] - feet[3 * leg + 2]
+        )
 
     assert error(3) > 0.0035  # leg 3 carries the weight (s_d upwards): never relieved
     if squeeze_error > 0:
-        assert g._squeezers == {2, 4}
+        assert g.cycle.squeezers == {2, 4}
         assert any("legs 2, 4 pull their rung against its carrier: let go" in e for e in events)
         release = g.gait.release_error
         assert all(release - 0.0005 < error(leg) <= release for leg in down)
     else:
-        assert not g._squeezers and not any("let go" in e for e in events)
+        assert not g.cycle.squeezers and not any("let go" in e for e in events)
         assert all(error(leg) > 0.0035 for leg in down)
 
 
@@ -355,8 +365,8 @@ def test_a_relieved_leg_rejoins_the_hold_law_when_it_moves(model: RobotModel) ->
     g = _holding(model, seat_travel=0.0)
     q1 = lift_postures(model, 2).q[1].ravel().tolist()
     feet, support = g._tk.forward(q1)
-    g._squeezers = {1, 2}
-    g._move_leg(1, feet, support, [0.0] * 18)
-    assert g._squeezers == {2} and g._role[1] == ROLES.index("unload")
+    g.cycle.squeezers = {1, 2}
+    g.mover.move_leg(1, feet, support, [0.0] * 18)
+    assert g.cycle.squeezers == {2} and g.cycle.role[1] == ROLES.index("unload")
     with pytest.raises(ParameterError, match="squeeze_error"):
         GaitParams(squeeze_error=0.001)
