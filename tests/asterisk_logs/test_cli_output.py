@@ -23,7 +23,7 @@ def test_controllers_lines_fit_the_terminal(
     assert main(["controllers"]) == 0
     out = capsys.readouterr().out
     assert max(len(line) for line in out.splitlines()) <= 100
-    assert "IV-A (the body moves up by the second" in out  # sources wrapped, not dropped
+    assert "paper IV-A: docs/controllers.md#j1_hold" in out  # sources shown under each row
     assert "range" in out.splitlines()[1]
 
 
