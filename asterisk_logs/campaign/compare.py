@@ -1,0 +1,148 @@
+"""Comparisons across a catalogue's runs: a replay campaign's regression verdicts, and plots.
+
+:func:`regressions` reads a replay campaign's rows: per log and controller variant,
+identical, or the first divergent tick and the signal that diverged there, and the largest
+|Δ| of each signal. :func:`plot_metric` draws one metric against one parameter, one line per
+value of another (a robustness map of spacing × controller, a gain sweep's curves).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from asterisk_logs.campaign.errors import CampaignError
+
+__all__ = ["divergences", "plot_metric", "regression_lines", "regressions"]
+
+#: The columns a regression verdict shows (first the run's, then the comparison's).
+VERDICT_COLUMNS = (
+    "run_id",
+    "log_name",
+    "controller_used",
+    "status",
+    "identical",
+    "first_divergence_tick",
+    "first_divergent_signal",
+)
+
+
+def regressions(frame: pd.DataFrame) -> pd.DataFrame:
+    """The replay rows of a catalogue with their verdict (``verdict``: identical, diverges,
+    failed) and ``largest_signal``/``largest_abs``: the signal with the largest |Δ| [SI]."""
+    if "kind" not in frame.columns or not (frame["kind"] == "replay").any():
+        raise CampaignError("the catalogue has no replay runs", "run a replay campaign first")
+    rows = frame[frame["kind"] == "replay"].copy()
+    deltas = [c for c in rows.columns if c.startswith("max_abs_")]
+
+    def verdict(row: pd.Series) -> str:
+        if row["status"] != "done":
+            return "failed"
+        return "diverges" if bool(row["diverged"]) else "identical"
+
+    rows["verdict"] = rows.apply(verdict, axis=1)
+    if deltas:
+        filled = rows[deltas].astype(float).fillna(-math.inf)
+        rows["largest_signal"] = filled.idxmax(axis=1).str.removeprefix("max_abs_")
+        rows["largest_abs"] = rows[deltas].astype(float).max(axis=1)
+    return rows.reset_index(drop=True)
+
+
+def divergences(frame: pd.DataFrame) -> pd.DataFrame:
+    """The replay rows that failed or diverged beyond their tolerance (``--check``)."""
+    rows = regressions(frame)
+    return rows[rows["verdict"] != "identical"].reset_index(drop=True)
+
+
+def regression_lines(frame: pd.DataFrame) -> list[str]:
+    """One line per replay: the log, the controller, identical / first divergent tick and
+    the largest deviation (``asterisk sweep --replay`` prints these)."""
+    out = []
+    for _, row in regressions(frame).iterrows():
+        controller = row.get("controller_used") or row.get("controller")
+        name = f"{row.get('log_name')} through {controller}"
+        over = _overrides(row)
+        if over:
+            name += f" ({over})"
+        if row["verdict"] == "failed":
+            out.append(f"{name}: FAILED: {row['error']}")
+        elif row["verdict"] == "identical":
+            out.append(f"{name}: identical, bit for bit")
+        else:
+            out.append(
+                f"{name}: diverges at tick {int(row['first_divergence_tick'])} "
+                f"({row['first_divergent_signal']}); largest |Δ| {row['largest_abs']:.3g} "
+                f"in {row['largest_signal']} (SI)"
+            )
+    return out
+
+
+def _overrides(row: pd.Series) -> str:
+    text = row.get("overrides")
+    return "" if text is None or _na(text) else str(text)
+
+
+def _na(value: Any) -> bool:
+    try:
+        return bool(pd.isna(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def _column(frame: pd.DataFrame, name: str, what: str) -> None:
+    if name not in frame.columns:
+        raise CampaignError(
+            f"{what} {name!r} is not a column of the catalogue",
+            f"choose one of {', '.join(map(str, frame.columns))}",
+        )
+
+
+def plot_metric(
+    frame: pd.DataFrame,
+    metric: str,
+    x: str,
+    by: str | None,
+    out: str | Path,
+    *,
+    title: str | None = None,
+) -> Path:
+    """Plot ``metric`` against ``x``, one line per value of ``by``, into a PNG (done runs)."""
+    for name, what in ((metric, "--plot"), (x, "--x"), (by, "--by")):
+        if name is not None:
+            _column(frame, name, what)
+    rows = frame[frame["status"] == "done"] if "status" in frame.columns else frame
+    if not pd.api.types.is_numeric_dtype(rows[metric]) or pd.api.types.is_bool_dtype(rows[metric]):
+        try:
+            values = rows[metric].astype(float)
+        except (TypeError, ValueError) as err:
+            raise CampaignError(
+                f"--plot {metric} is not a number", "plot a numeric metric"
+            ) from err
+        rows = rows.assign(**{metric: values})
+    if rows.empty:
+        raise CampaignError("no done run to plot", "run the campaign (asterisk sweep) first")
+    import matplotlib as mpl  # noqa: PLC0415
+
+    mpl.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
+    groups = [(None, rows)] if by is None else list(rows.groupby(by, dropna=False, sort=True))
+    for key, group in groups:
+        g = group.sort_values(x)
+        label = None if by is None else f"{by} = {key[0] if isinstance(key, tuple) else key}"
+        ax.plot(g[x].astype(str) if g[x].dtype == object else g[x], g[metric], "o-", label=label)
+    ax.set_xlabel(x)
+    ax.set_ylabel(metric)
+    ax.grid(True, alpha=0.3)
+    if title:
+        ax.set_title(title)
+    if by is not None:
+        ax.legend()
+    path = Path(out)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,239 @@
+"""Run a campaign on Dask: one task per run, the catalogue written after each one.
+
+:func:`run_campaign` expands and validates the spec, prepares the folder (``runs/``,
+``spec.toml``, ``environment.json``), keeps the runs the catalogue already has as done (with
+their log), and submits the others to a Dask cluster: by default a ``LocalCluster`` on this
+machine (one process per worker, one thread each: a controller is Python and holds the GIL;
+scheduler and dashboard on 127.0.0.1), or the cluster of ``scheduler`` (``tcp://host:port``).
+Each finished task's row goes into the catalogue at once (:mod:`.catalogue`); a task that
+fails, or whose worker died, is a ``failed`` row and the others go on. Nothing but data
+crosses to a worker: JSON text and paths, the task named by its module.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from asterisk_logs.campaign.catalogue import (
+    CATALOGUE,
+    SPEC,
+    read_catalogue,
+    write_catalogue,
+    write_environment,
+)
+from asterisk_logs.campaign.errors import CampaignError
+from asterisk_logs.campaign.spec import CampaignSpec, Job
+from asterisk_logs.campaign.tasks import RUNS_FOLDER, TASKS, first_line
+
+__all__ = ["CampaignResult", "Progress", "prepare_folder", "run_campaign"]
+
+Row = dict[str, Any]
+
+
+class Progress:
+    """What a campaign tells as it goes (the CLI draws a bar; the default tells nothing)."""
+
+    def start(self, total: int, skipped: int, dashboard: str | None) -> None:
+        """``total`` runs to do now, ``skipped`` already done, the dashboard's address."""
+
+    def finished(self, row: Row) -> None:
+        """One run finished (its catalogue row)."""
+
+    def close(self) -> None:
+        """The campaign ended (or was interrupted)."""
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """A campaign that ran: its rows in the catalogue, and what this call did."""
+
+    folder: Path
+    #: The rows of this spec's runs (done before or now), in the spec's order.
+    runs: pd.DataFrame
+    #: Runs executed by this call, and those of them that failed.
+    ran: int
+    failed: int
+    #: Runs the catalogue already had as done (not run again).
+    skipped: int
+
+    @property
+    def all_done(self) -> bool:
+        """Every run of the spec is done."""
+        return bool((self.runs["status"] == "done").all()) if len(self.runs) else True
+
+
+def prepare_folder(spec: CampaignSpec, folder: Path, force: bool = False) -> None:
+    """Make the campaign folder; refuse one that holds another campaign (unless ``force``,
+    which keeps the catalogue's rows and stores the new spec)."""
+    if folder.exists() and not folder.is_dir():
+        raise CampaignError(f"--out {folder} is a file", "give a folder")
+    if not folder.parent.is_dir():
+        raise CampaignError(
+            f"--out {folder}: the folder {folder.parent} does not exist", "create it first"
+        )
+    text = spec.to_toml()
+    stored = folder / SPEC
+    if stored.is_file() and stored.read_text() != text and not force:
+        raise CampaignError(
+            f"{folder} holds another campaign (its {SPEC} differs)",
+            "give another --out, or add --force to run this spec there too",
+        )
+    if not stored.is_file() and folder.is_dir() and any(folder.iterdir()) and not force:
+        raise CampaignError(
+            f"{folder} is a folder that is not empty and not a campaign",
+            "give another --out, or add --force",
+        )
+    (folder / RUNS_FOLDER).mkdir(parents=True, exist_ok=True)
+    stored.write_text(text)
+
+
+@contextlib.contextmanager
+def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+    """A Dask client of ``scheduler``'s cluster, or of a local cluster of ``workers``."""
+    from distributed import Client, LocalCluster  # noqa: PLC0415 (only when a campaign runs)
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")  # type: ignore[no-untyped-call]
+        except (OSError, TimeoutError) as err:
+            raise CampaignError(
+                f"no Dask scheduler answers at {scheduler} ({first_line(err)})",
+                "start one (dask scheduler --host 127.0.0.1) or drop --scheduler",
+            ) from err
+        with client:
+            yield client
+        return
+    n = workers if workers is not None else max(1, os.cpu_count() or 1)
+    with (
+        LocalCluster(  # type: ignore[no-untyped-call]
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,  # type: ignore[no-untyped-call]
+    ):
+        yield client
+
+
+def _dashboard(client: Any) -> str | None:
+    """The dashboard's address, when the scheduler serves one (it needs bokeh)."""
+    import importlib.util  # noqa: PLC0415
+
+    if importlib.util.find_spec("bokeh") is None:
+        return None
+    link = client.dashboard_link
+    return str(link) if link else None
+
+
+def _done_rows(folder: Path) -> dict[str, Row]:
+    """The catalogue's rows by run id (none for a new folder)."""
+    if not (folder / CATALOGUE).is_file():
+        return {}
+    frame = read_catalogue(folder)
+    rows: dict[str, Row] = {}
+    for record in frame.to_dict(orient="records"):
+        clean = {str(k): (None if _missing(v) else v) for k, v in record.items()}
+        rows[str(clean["run_id"])] = clean
+    return rows
+
+
+def _missing(value: Any) -> bool:
+    try:
+        return bool(pd.isna(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def _is_done(row: Row, folder: Path) -> bool:
+    log = row.get("log")
+    return row.get("status") == "done" and bool(log) and (folder / str(log)).is_file()
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    folder: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
+    progress: Progress | None = None,
+    submit: Callable[[Job], None] | None = None,
+) -> CampaignResult:
+    """Run every run of ``spec`` the catalogue of ``folder`` lacks or has as failed (module
+    docstring); ``workers``: local workers (default: one per core); ``scheduler``: an
+    existing cluster's address instead; ``submit``: called with each job as it is submitted."""
+    if workers is not None and workers < 1:
+        raise CampaignError(f"--workers {workers}", "give 1 or more workers")
+    out = Path(folder)
+    jobs = spec.jobs()  # every run validated before anything is written
+    prepare_folder(spec, out, force)
+    write_environment(out, {"scheduler": scheduler or "local", "workers": workers})
+    rows = _done_rows(out)
+    todo = [j for j in jobs if not _is_done(rows.get(j.run_id, {}), out)]
+    skipped = len(jobs) - len(todo)
+    tell = progress or Progress()
+    ran = failed = 0
+    by_key: dict[str, Job] = {}
+    try:
+        if todo:
+            with _client(workers, scheduler) as client:
+                from distributed import as_completed  # noqa: PLC0415
+
+                tell.start(len(todo), skipped, _dashboard(client))
+                runs_dir = str((out / RUNS_FOLDER).resolve())
+                futures = []
+                for job in todo:
+                    # A key of its own: an existing cluster may remember an earlier try's.
+                    key = f"asterisk-{job.kind}-{job.run_id}-{uuid.uuid4().hex[:8]}"
+                    task = TASKS[job.kind]
+                    futures.append(
+                        client.submit(task, job.payload, job.run_id, runs_dir, key=key, pure=False)
+                    )
+                    by_key[key] = job
+                    if submit is not None:
+                        submit(job)
+                for future in as_completed(futures):  # type: ignore[no-untyped-call]
+                    job = by_key[future.key]
+                    row = _row_of(future, job)
+                    rows[job.run_id] = row
+                    write_catalogue(out, _in_order(rows, jobs))
+                    ran += 1
+                    failed += row["status"] != "done"
+                    tell.finished(row)
+        else:
+            tell.start(0, skipped, None)
+    finally:
+        tell.close()
+    catalogue = write_catalogue(out, _in_order(rows, jobs))
+    mine = catalogue[catalogue["run_id"].isin([j.run_id for j in jobs])].reset_index(drop=True)
+    return CampaignResult(out, mine, ran, failed, skipped)
+
+
+def _row_of(future: Any, job: Job) -> Row:
+    """A finished task's row with the job's parameters; a task whose worker died (or that
+    could not run at all) as a failed row."""
+    try:
+        row: Row = dict(future.result())
+    except Exception as err:  # a lost worker fails one run, not the campaign
+        row = {"status": "failed", "error": first_line(err), "run_id": job.run_id, "log": None}
+    row["kind"] = job.kind
+    return {**dict(job.params), **row}
+
+
+def _in_order(rows: dict[str, Row], jobs: list[Job]) -> list[Row]:
+    """This spec's rows in its order, then rows of other specs the folder ran."""
+    ids = [j.run_id for j in jobs]
+    known = set(ids)
+    return [rows[i] for i in ids if i in rows] + [r for i, r in rows.items() if i not in known]
