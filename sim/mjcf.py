@@ -10,8 +10,8 @@ hook's closed side (the supporting direction of paper IV-B) and two prongs along
 a plate from the base past the rung with rounded rods at its root and its tip, so the rung can
 leave only through the open side and cannot sink between the rods.
 Only hook-rung pairs collide (contype 1 on hooks, conaffinity 1 on rungs; everything else 0).
-Settings from FACTS.md (prototype): implicitfast, elliptic cones, condim 3, friction 0.5,
-solref 2 x timestep, armature and damping of the servo.
+Settings of a MuJoCo prototype of the hanging robot (docs/simulation.md): implicitfast,
+elliptic cones, condim 3, friction 0.5, solref 2 x timestep, armature and damping of the servo.
 """
 
 from __future__ import annotations

@@ -45,11 +45,14 @@ def _anchors(page: Path) -> set[str]:
 
 def test_every_parameter_source_that_names_a_section_finds_it() -> None:
     from asterisk_logs.controllers import REGISTRY, make_controller  # noqa: PLC0415
+    from asterisk_logs.gait.params import GaitParams  # noqa: PLC0415
     from asterisk_logs.geometry import default_model  # noqa: PLC0415
 
     model = default_model()
-    for name in REGISTRY:
-        for p in make_controller(name, model).params.describe():
+    described = {name: make_controller(name, model).params.describe() for name in REGISTRY}
+    described["gait"] = GaitParams().describe()
+    for name, params in described.items():
+        for p in params:
             source = str(p["source"])
             assert len(source) <= 80 and "\n" not in source, (name, p["name"])
             for page, anchor in re.findall(r"(docs/[\w-]+\.md)#([\w-]+)", source):

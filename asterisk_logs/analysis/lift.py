@@ -1,6 +1,6 @@
 """The body lift of gait phase 5 (paper III-B): foot targets and postures while the body rises.
 
-Reading of the gait (FACTS.md, checked against Table I by `asterisk calibrate`): the upper legs
+Reading of the gait (docs/gait.md; checked against Table I by `asterisk calibrate`): the upper legs
 (5, 0, 1) hold the upper rung, the lower legs (2, 3, 4) the rung one spacing l below; every leg
 works in a vertical plane perpendicular to the rungs (J1 at the ladder posture), its hook on the
 rung plane x = d. While the body rises by l, the upper rung moves, relative to the body, from

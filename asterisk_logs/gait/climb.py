@@ -39,7 +39,7 @@ import numpy as np
 
 from asterisk_logs.controllers.base import ControllerParams
 from asterisk_logs.controllers.footspace import FootSpaceController
-from asterisk_logs.controllers.state import ControllerState
+from asterisk_logs.controllers.state import ControllerState, state_values
 from asterisk_logs.gait.params import (
     PAIRS,
     PHASES,
@@ -179,19 +179,19 @@ class ClimbGait:
         self.cycle.q_cmd = q_cmd
         stance = [1.0 if r == LegRole.STANCE else 0.0 for r in self.cycle.role]
         e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
-        values = [
-            *feet,
-            *target,
-            *e,
-            *q_cmd,
-            *support,
-            *e_mag,
-            *stance,
-            *stance,
-            *([0.0] * N_LEGS),
-            *([0.0] * 4),
-            *reachable,
-        ]
+        values = state_values(
+            p=feet,
+            p_d=target,
+            e=e,
+            q_cmd=q_cmd,
+            s_d=support,
+            E=e_mag,
+            s_x=stance,
+            s_z=stance,
+            f_m=[0.0] * N_LEGS,
+            p_ave=[0.0] * 4,
+            reachable=reachable,
+        )
         inner = self.inner
         self._record(np.array(values), inner.f_x1, inner.f_x2, 0.0, 0.0, 0.0)
         return self.state.q_cmd

@@ -25,7 +25,9 @@ PHASES = tuple(p.name.lower() for p in GaitPhase)
 ROLES = tuple(r.name.lower() for r in LegRole)
 #: The legs of phases 2-4, upper leg first.
 PAIRS = ((1, 2), (0, 3), (5, 4))
-OURS = "ours (gait design, docs/gait.md)"
+#: Sources of the gait's own parameters: the docs sections that explain them.
+MOVE = "ours, docs/gait.md#moving-a-leg: "
+HOLD = "ours, docs/gait.md#holding: "
 #: Farthest the rung of a released hook is taken to lie from the hook's centre towards the
 #: U's mouth [m] (about half the prongs' length past the rung axis).
 CHANNEL_M = 0.008
@@ -53,89 +55,32 @@ class GaitParams(ControllerParams):
     """Parameters of the climbing gait (units and sources with each)."""
 
     rungs: float = param(3, "1", "the user: body lifts (rungs climbed) before the gait ends")
-    swing_speed: float = param(0.15, "m/s", OURS + ": foot speed while swinging")
-    approach_speed: float = param(
-        0.04, "m/s", OURS + ": foot speed out of and onto the rung (the servo lags < 1 mm)"
-    )
-    clearance: float = param(
-        0.030,
-        "m",
-        OURS + ": exit and approach distance from the rung along s_d (the U is 29 mm deep)",
-    )
-    min_clearance: float = param(
-        0.021, "m", OURS + ": the rung clears the hook's prong tips (3 + 6.35 + 9.85 mm)"
-    )
-    side_clearance: float = param(
-        0.036,
-        "m",
-        OURS
-        + ": hook centre to rung axis when passing a rung (prongs 15 mm, rung 6 mm, 15 to spare)",
-    )
-    hook_play: float = param(
-        0.0025,
-        "m",
-        "estimate: the U's play around the rung (sim.mjcf.HookShape.gap_m); measure it on the "
-        "robot's hooks",
-    )
-    release_error: float = param(0.002, "m", OURS + ": E below this = the leg carries no load")
-    seat_error: float = param(
-        0.003, "m", OURS + ": rise of the error against the approach = the hook met its rung"
-    )
-    caught_error: float = param(
-        0.008, "m", OURS + ": error while unhooking that means the hook is caught"
-    )
-    overshoot: float = param(0.015, "m", OURS + ": approach this far past the rung estimate")
-    seat_depth: float = param(
-        0.007,
-        "m",
-        OURS + ": contact farther from the rung estimate is a prong tip, not the U's base",
-    )
-    search_step: float = param(
-        0.0035,
-        "m",
-        OURS + ": lateral step between approach tries (the U's mouth is 2 hook_play = 5 mm)",
-    )
-    tries: float = param(15, "1", OURS + ": approach tries per leg before the gait stops (+-14 mm)")
-    unload_gain: float = param(0.2, "1", OURS + ": per sample, command -> measured foot")
-    unload_rise: float = param(
-        0.003, "m", OURS + ": the released foot rises this much relative to the body"
-    )
-    unload_ticks: float = param(
-        40, "samples", OURS + ": shortest unload; the holding legs square the body meanwhile"
-    )
-    hold_gain_x: float = param(
-        0.1, "1", "paper eq. (8) gain K1x (IV-D), on the holding legs in phases 1-4"
-    )
-    hold_gain_z: float = param(
-        0.05, "1", OURS + ": per sample, body height back to h on the holding legs, phases 1-4"
-    )
-    hold_error_limit: float = param(
-        0.020, "m", "paper r (IV-D): a holding leg stops pushing in x at this error"
-    )
-    hold_ticks: float = param(30, "samples", OURS + ": shortest phase 1")
+    swing_speed: float = param(0.15, "m/s", MOVE + "foot speed while swinging")
+    approach_speed: float = param(0.04, "m/s", MOVE + "out of and onto the rung")
+    clearance: float = param(0.030, "m", MOVE + "exit and approach distance along s_d")
+    min_clearance: float = param(0.021, "m", MOVE + "the rung clears the prong tips")
+    side_clearance: float = param(0.036, "m", MOVE + "hook centre to a rung it passes")
+    hook_play: float = param(0.0025, "m", "estimate (docs/gait.md#the-simulated-hook): U's play")
+    release_error: float = param(0.002, "m", MOVE + "E below this: the leg carries no load")
+    seat_error: float = param(0.003, "m", MOVE + "error rise that means the U met its rung")
+    caught_error: float = param(0.008, "m", MOVE + "error that means a hook is caught or struck")
+    overshoot: float = param(0.015, "m", MOVE + "approach this far past the rung estimate")
+    seat_depth: float = param(0.007, "m", MOVE + "contact farther out is a prong's tip")
+    search_step: float = param(0.0035, "m", MOVE + "lateral step between approach tries")
+    tries: float = param(15, "1", MOVE + "approach tries before the gait stops")
+    unload_gain: float = param(0.2, "1", MOVE + "per sample, command -> measured foot")
+    unload_rise: float = param(0.003, "m", MOVE + "the released foot rises this much")
+    unload_ticks: float = param(40, "samples", MOVE + "shortest unload")
+    hold_gain_x: float = param(0.1, "1", "paper eq. (8) gain K1x (IV-D), holding legs")
+    hold_gain_z: float = param(0.05, "1", HOLD + "per sample, body height to its target")
+    hold_error_limit: float = param(0.020, "m", "paper r (IV-D): stop pushing at this error")
+    hold_ticks: float = param(30, "samples", HOLD + "shortest phase 1")
     still_ticks: float = param(200, "samples", "paper IV-D: d_move = 0 for 200 samples first")
-    settle_ticks: float = param(
-        60,
-        "samples",
-        OURS + ": after the lift, the body settles onto the transfer height (<= 0.5 mm/sample)",
-    )
-    timeout_ticks: float = param(400, "samples", OURS + ": longest unload or approach")
-    free_travel: float = param(
-        0.005,
-        "m",
-        OURS + ": farthest the hold law moves an unloaded foot (the U's play); 0: no limit",
-    )
-    seat_travel: float = param(
-        0.012,
-        "m",
-        OURS + ": phase 1: farthest an unloaded hook presses towards its U's base; 0: none",
-    )
-
-    squeeze_error: float = param(
-        0.003,
-        "m",
-        OURS + ": phase 1: a leg that cannot carry weight lets go an error above this; 0: never",
-    )
+    settle_ticks: float = param(60, "samples", HOLD + "after the lift, onto the transfer height")
+    timeout_ticks: float = param(400, "samples", MOVE + "longest unload or approach")
+    free_travel: float = param(0.005, "m", HOLD + "most an unloaded foot moves; 0: no limit")
+    seat_travel: float = param(0.012, "m", HOLD + "phase 1: farthest press; 0: no presses")
+    squeeze_error: float = param(0.003, "m", HOLD + "phase 1: a squeeze to let go; 0: never")
 
     #: Logs recorded before these parameters existed ran without them.
     legacy: ClassVar[dict[str, float]] = {
