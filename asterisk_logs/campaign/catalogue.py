@@ -76,6 +76,7 @@ def _typed(frame: pd.DataFrame) -> pd.DataFrame:
             continue
         present = col.dropna()
         if present.empty:
+            out[name] = pd.Series([None] * len(col), index=col.index, dtype=object)
             continue
         if all(isinstance(v, bool) for v in present):
             continue
@@ -85,8 +86,15 @@ def _typed(frame: pd.DataFrame) -> pd.DataFrame:
                 continue
         except (ValueError, TypeError):
             pass
-        out[name] = col.map(lambda v: None if v is None or v is pd.NA else str(v))
+        out[name] = col.map(lambda v: None if _missing(v) else str(v)).astype(object)
     return out
+
+
+def _missing(value: Any) -> bool:
+    try:
+        return bool(pd.isna(value))
+    except (TypeError, ValueError):
+        return False
 
 
 def frame_of(rows: Iterable[dict[str, Any]]) -> pd.DataFrame:

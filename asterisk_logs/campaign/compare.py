@@ -18,6 +18,8 @@ from asterisk_logs.campaign.errors import CampaignError
 
 __all__ = ["divergences", "plot_metric", "regression_lines", "regressions"]
 
+#: The controller state's signals that are lengths [m] (the others are angles or flags).
+LENGTH_SIGNALS = ("p", "p_d", "e", "E", "p_ave", "e_zsum", "z_ref", "f_m")
 #: The columns a regression verdict shows (first the run's, then the comparison's).
 VERDICT_COLUMNS = (
     "run_id",
@@ -32,11 +34,11 @@ VERDICT_COLUMNS = (
 
 def regressions(frame: pd.DataFrame) -> pd.DataFrame:
     """The replay rows of a catalogue with their verdict (``verdict``: identical, diverges,
-    failed) and ``largest_signal``/``largest_abs``: the signal with the largest |Δ| [SI]."""
+    failed) and ``largest_signal``/``largest_abs_mm``: the length signal with the largest
+    |Δ| and that |Δ| [mm] (every signal's own is in its ``max_abs_<signal>`` column, SI)."""
     if "kind" not in frame.columns or not (frame["kind"] == "replay").any():
         raise CampaignError("the catalogue has no replay runs", "run a replay campaign first")
     rows = frame[frame["kind"] == "replay"].copy()
-    deltas = [c for c in rows.columns if c.startswith("max_abs_")]
 
     def verdict(row: pd.Series) -> str:
         if row["status"] != "done":
@@ -44,10 +46,11 @@ def regressions(frame: pd.DataFrame) -> pd.DataFrame:
         return "diverges" if bool(row["diverged"]) else "identical"
 
     rows["verdict"] = rows.apply(verdict, axis=1)
-    if deltas:
-        filled = rows[deltas].astype(float).fillna(-math.inf)
+    lengths = [f"max_abs_{n}" for n in LENGTH_SIGNALS if f"max_abs_{n}" in rows.columns]
+    if lengths:
+        filled = rows[lengths].astype(float).fillna(-math.inf)
         rows["largest_signal"] = filled.idxmax(axis=1).str.removeprefix("max_abs_")
-        rows["largest_abs"] = rows[deltas].astype(float).max(axis=1)
+        rows["largest_abs_mm"] = rows[lengths].astype(float).max(axis=1) * 1e3
     return rows.reset_index(drop=True)
 
 
@@ -74,8 +77,8 @@ def regression_lines(frame: pd.DataFrame) -> list[str]:
         else:
             out.append(
                 f"{name}: diverges at tick {int(row['first_divergence_tick'])} "
-                f"({row['first_divergent_signal']}); largest |Δ| {row['largest_abs']:.3g} "
-                f"in {row['largest_signal']} (SI)"
+                f"({row['first_divergent_signal']}); largest |Δ| of a length "
+                f"{row['largest_abs_mm']:.3g} mm ({row['largest_signal']})"
             )
     return out
 
@@ -131,10 +134,22 @@ def plot_metric(
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
     groups = [(None, rows)] if by is None else list(rows.groupby(by, dropna=False, sort=True))
-    for key, group in groups:
+    for i, (key, group) in enumerate(groups):
         g = group.sort_values(x)
         label = None if by is None else f"{by} = {key[0] if isinstance(key, tuple) else key}"
-        ax.plot(g[x].astype(str) if g[x].dtype == object else g[x], g[metric], "o-", label=label)
+        if g[x].isna().all():  # runs without that parameter (another controller's): a level
+            for value in g[metric].dropna().unique():
+                ax.axhline(
+                    float(value), color=f"C{i}", ls="--", lw=1, label=f"{label or metric} (no {x})"
+                )
+            continue
+        ax.plot(
+            g[x].astype(str) if g[x].dtype == object else g[x],
+            g[metric],
+            "o-",
+            color=f"C{i}",
+            label=label,
+        )
     ax.set_xlabel(x)
     ax.set_ylabel(metric)
     ax.grid(True, alpha=0.3)

@@ -330,8 +330,17 @@ class CampaignSpec:
                     }
                 jobs.append(self._run_job(settings))
         else:
-            logs = self.log_files()
-            jobs = [self._replay_job(log, point) for log in logs for point in self.points()]
+            pairs = [(log, point) for log in self.log_files() for point in self.points()]
+            refs = [self._given_ref(point) for _, point in pairs]
+            names = [_replay_names(log, ref) for (log, _), ref in zip(pairs, refs, strict=True)]
+            everywhere = frozenset().union(*names)
+            for (log, point), known in zip(pairs, names, strict=True):
+                settings = {
+                    k: v
+                    for k, v in point.items()
+                    if k == "controller" or k in known or k not in everywhere
+                }
+                jobs.append(self._replay_job(log, settings))
         unique: dict[str, Job] = {}
         for job in jobs:
             unique.setdefault(job.run_id, job)
@@ -395,9 +404,12 @@ class CampaignSpec:
                 raise CampaignError(f"log {p} does not exist", "give an .mcap file or a folder")
         return [p.resolve() for p in out]
 
-    def _replay_job(self, log: Path, point: Mapping[str, Any]) -> Job:
+    def _given_ref(self, point: Mapping[str, Any]) -> str | None:
         ref = point.get("controller")
-        ref = None if ref is None else self._controller_ref(str(ref))
+        return None if ref is None else self._controller_ref(str(ref))
+
+    def _replay_job(self, log: Path, point: Mapping[str, Any]) -> Job:
+        ref = self._given_ref(point)
         overrides = {n: _number_text(v) for n, v in point.items() if n != "controller"}
         _check_replay(log, ref, overrides)
         payload = {
@@ -458,6 +470,26 @@ def _pairs_or_lists(table: Any) -> list[tuple[str, list[Any]]]:
                 raise CampaignError(f"grid.{name} has {v!r}", "give strings, numbers or booleans")
         out.append((str(name), vs))
     return out
+
+
+def _replay_names(log: Path, ref: str | None) -> frozenset[str]:
+    """The parameter names the replay of ``log`` through ``ref`` (None: the log's own
+    controller) takes: the controller's, and the gait's for a climb."""
+    from asterisk_logs.controllers import make_controller  # noqa: PLC0415
+    from asterisk_logs.log.load import open_log  # noqa: PLC0415
+    from asterisk_logs.log.model import recorded_model  # noqa: PLC0415
+    from asterisk_logs.run import gait_parameter_names  # noqa: PLC0415
+
+    try:
+        opened = open_log(log, topics=None)
+        logged = opened.metadata.get("controller", {}).get("ref", "proposed")
+        params = make_controller(ref or logged, recorded_model(opened), builtin_only=not ref)
+    except AsteriskError as err:
+        raise CampaignError(f"replay of {log.name}: {err.problem}", err.fix) from err
+    except KeyError as err:
+        raise CampaignError(f"{log} is not a log asterisk record wrote", "give another") from err
+    names = frozenset(str(d["name"]) for d in params.params.describe())
+    return names | (gait_parameter_names() if "gait" in opened.metadata else frozenset())
 
 
 def _check_replay(log: Path, ref: str | None, overrides: Mapping[str, str]) -> None:

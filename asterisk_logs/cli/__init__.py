@@ -19,7 +19,9 @@ from asterisk_logs.cli import (
     paper,
     record,
     replay,
+    runs,
     sim,
+    sweep,
     view,
 )
 from asterisk_logs.errors import AsteriskError
@@ -36,6 +38,8 @@ VERBS: dict[str, Callable[[argparse._SubParsersAction[argparse.ArgumentParser]],
     "record": record.register,
     "logs": logs.register,
     "replay": replay.register,
+    "sweep": sweep.register,
+    "runs": runs.register,
     "view": view.register,
     "demo": demo.register,
     "emulate": emulate.register,
