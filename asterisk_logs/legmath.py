@@ -27,6 +27,7 @@ __all__ = [
     "LegChain",
     "TickKinematics",
     "all_finite",
+    "error_magnitudes",
 ]
 
 #: One tick of a per-leg quantity, leg-major (module docstring).
@@ -196,3 +197,9 @@ def all_finite(values: Flat) -> bool:
     """True if every value is finite (their sum is: NaN and inf propagate through it; values
     near 1e308, whose sum overflows, count as not finite)."""
     return math.isfinite(sum(values))
+
+
+def error_magnitudes(e: Flat) -> list[float]:
+    """Per leg, the position error E = sqrt(e_x^2 + e_z^2) of the 18 errors ``e`` [m], written
+    out (not hypot) so that the vectorised numpy path gives the same bits."""
+    return [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]

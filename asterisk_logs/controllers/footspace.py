@@ -29,7 +29,7 @@ from asterisk_logs.controllers.state import STATE_SIZE, fill_states, state_value
 from asterisk_logs.errors import MeasurementError
 from asterisk_logs.geometry import N_JOINTS, N_LEGS, UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import FloatArray, kinematics
-from asterisk_logs.legmath import Flat, all_finite
+from asterisk_logs.legmath import Flat, all_finite, error_magnitudes
 
 __all__ = [
     "FootSpaceController",
@@ -246,8 +246,7 @@ class FootSpaceController:
             for leg, ok in enumerate(reachable):
                 if not ok:
                     target[3 * leg : 3 * leg + 3] = tk.foot(leg, q_cmd)
-        # E = √(e_x² + e_z²) written out (not hypot), so numpy gives the same bits.
-        e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
+        e_mag = error_magnitudes(e)
         values = state_values(
             p=feet,
             p_d=target,

@@ -55,7 +55,7 @@ from asterisk_logs.gait.transfer import LegTransfer
 from asterisk_logs.gait.workspace import crossover_window
 from asterisk_logs.geometry import N_LEGS
 from asterisk_logs.kinematics import FloatArray, kinematics
-from asterisk_logs.legmath import Flat
+from asterisk_logs.legmath import Flat, error_magnitudes
 from asterisk_logs.lift import lift_step_m
 from asterisk_logs.phases import GaitPhase, LegRole
 
@@ -178,7 +178,7 @@ class ClimbGait:
             q_cmd, reachable = self._tk.inverse(target, q_flat[0::3])
         self.cycle.q_cmd = q_cmd
         stance = [1.0 if r == LegRole.STANCE else 0.0 for r in self.cycle.role]
-        e_mag = [math.sqrt(x * x + z * z) for x, z in zip(e[0::3], e[2::3], strict=True)]
+        e_mag = error_magnitudes(e)
         values = state_values(
             p=feet,
             p_d=target,
