@@ -23,7 +23,8 @@ from asterisk_logs.campaign.catalogue import query, read_catalogue
 from asterisk_logs.campaign.compare import divergences, plot_metric, regressions
 from asterisk_logs.campaign.engine import CampaignResult, Progress, run_campaign
 from asterisk_logs.campaign.errors import CampaignError
-from asterisk_logs.campaign.spec import AXES, CampaignSpec, Job
+from asterisk_logs.campaign.jobs import Job
+from asterisk_logs.campaign.spec import AXES, CampaignSpec
 
 __all__ = [
     "AXES",

@@ -31,7 +31,8 @@ from asterisk_logs.campaign.catalogue import (
     write_environment,
 )
 from asterisk_logs.campaign.errors import CampaignError
-from asterisk_logs.campaign.spec import CampaignSpec, Job
+from asterisk_logs.campaign.jobs import Job
+from asterisk_logs.campaign.spec import CampaignSpec
 from asterisk_logs.campaign.tasks import RUNS_FOLDER, TASKS, first_line
 
 __all__ = ["CampaignResult", "Progress", "prepare_folder", "run_campaign"]

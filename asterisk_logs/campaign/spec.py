@@ -29,7 +29,6 @@ before anything runs.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import math
@@ -37,14 +36,14 @@ import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from asterisk_logs import __version__
 from asterisk_logs.campaign.errors import CampaignError
-from asterisk_logs.errors import AsteriskError
-from asterisk_logs.run import RunSpec
 
-__all__ = ["AXES", "MODES", "REPLAY_MODES", "CampaignSpec", "Job", "parse_grid_item"]
+if TYPE_CHECKING:
+    from asterisk_logs.campaign.jobs import Job
+
+__all__ = ["AXES", "MODES", "REPLAY_MODES", "CampaignSpec", "grid_from_items", "parse_grid_item"]
 
 #: What a campaign runs: new recorded runs, or replays of recorded logs.
 MODES = ("run", "replay")
@@ -52,8 +51,6 @@ MODES = ("run", "replay")
 REPLAY_MODES = ("free", "forced")
 #: |Δ| counted as a divergence in a replay campaign (m, rad, 1), as ``asterisk replay``.
 DEFAULT_TOLERANCE = 1e-9
-#: Length of a run id (hex digits of a SHA-256).
-RUN_ID_CHARS = 16
 
 Value = str | int | float | bool
 Pairs = tuple[tuple[str, Any], ...]
@@ -97,19 +94,6 @@ def _as_bool(name: str, value: Value) -> bool:
     raise CampaignError(f"{name} = {value!r}", f"give {name} true or false")
 
 
-def _number_text(value: Value) -> str:
-    """A parameter value as one text for one number (0.10 and 0.1 are the same run)."""
-    if isinstance(value, bool):
-        return _text(value)
-    try:
-        number = float(value)
-    except ValueError:
-        return str(value)
-    if not math.isfinite(number):
-        return str(value)
-    return str(int(number)) if number.is_integer() and abs(number) < 1e15 else repr(number)
-
-
 #: Axis name -> (RunSpec field, value -> field value, what it is). Any other name is a parameter.
 AXES: dict[str, tuple[str, Callable[[str, Value], Any], str]] = {
     "controller": (
@@ -142,33 +126,6 @@ def parse_grid_item(item: str) -> tuple[str, tuple[str, ...]]:
     if not sep or not name or not all(parts):
         raise CampaignError(f"--grid {item!r}", "write --grid NAME=V1,V2,... (e.g. K1z=0.05,0.1)")
     return name, parts
-
-
-@dataclass(frozen=True)
-class Job:
-    """One run of a campaign: its id, its kind, what the worker needs (JSON), its columns."""
-
-    run_id: str
-    #: ``run`` (record a RunSpec) or ``replay`` (replay a log through a controller).
-    kind: str
-    #: The task's input as JSON: a RunSpec's canonical JSON, or a replay's description.
-    payload: str
-    #: The catalogue's parameter columns of this run.
-    params: Pairs
-
-
-def _file_hash(reference: str) -> str | None:
-    """SHA-256 of the file a ``file.py:Class`` controller reference names (None otherwise):
-    an edited controller file is a new run."""
-    path, sep, _ = reference.rpartition(":")
-    if not sep or not path.endswith(".py") or not Path(path).is_file():
-        return None
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def _run_id(parts: Mapping[str, Any]) -> str:
-    text = json.dumps({**parts, "version": __version__}, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:RUN_ID_CHARS]
 
 
 def _pairs(table: Any, where: str) -> Pairs:
@@ -293,7 +250,7 @@ class CampaignSpec:
         for run in self.runs:
             lines += ["", "[[runs]]", *(f"{_key(n)} = {_toml(v)}" for n, v in run)]
         if self.mode == "replay":
-            logs = ", ".join(_toml(str(self._path(x))) for x in self.logs)
+            logs = ", ".join(_toml(str(self.path(x))) for x in self.logs)
             lines += ["", "[replay]", f"logs = [{logs}]", f"mode = {_toml(self.replay_mode)}"]
             lines.append(f"tolerance = {self.tolerance!r}")
         return "\n".join(lines) + "\n"
@@ -312,87 +269,30 @@ class CampaignSpec:
         return out
 
     def jobs(self) -> list[Job]:
-        """One :class:`Job` per run, every one validated (a bad name or value raises
-        :class:`CampaignError` naming the run); a run given twice runs once."""
-        jobs: list[Job] = []
-        if self.mode == "run":
-            points = self.points()
-            known = _parameter_names(points, self._controller_ref)
-            everywhere = frozenset().union(*known.values()) if known else frozenset()
-            for point in points:
-                names = known.get(self._controller_ref(str(point.get("controller", "proposed"))))
-                settings = dict(point)
-                if names is not None:  # a parameter another controller has: not this run's
-                    settings = {
-                        k: v
-                        for k, v in point.items()
-                        if k in AXES or k in names or k not in everywhere
-                    }
-                jobs.append(self._run_job(settings))
-        else:
-            pairs = [(log, point) for log in self.log_files() for point in self.points()]
-            refs = [self._given_ref(point) for _, point in pairs]
-            names = [_replay_names(log, ref) for (log, _), ref in zip(pairs, refs, strict=True)]
-            everywhere = frozenset().union(*names)
-            for (log, point), known in zip(pairs, names, strict=True):
-                settings = {
-                    k: v
-                    for k, v in point.items()
-                    if k == "controller" or k in known or k not in everywhere
-                }
-                jobs.append(self._replay_job(log, settings))
-        unique: dict[str, Job] = {}
-        for job in jobs:
-            unique.setdefault(job.run_id, job)
-        return list(unique.values())
+        """One :class:`~asterisk_logs.campaign.jobs.Job` per run, every one validated (a bad
+        name or value raises :class:`CampaignError` naming the run); a run given twice runs
+        once."""
+        from asterisk_logs.campaign.jobs import expand  # noqa: PLC0415 (jobs imports this)
 
-    def _path(self, text: str) -> Path:
+        return expand(self)
+
+    def path(self, text: str) -> Path:
+        """A path of the spec, taken from its folder when relative."""
         p = Path(text).expanduser()
         return p if p.is_absolute() else Path(self.root) / p
 
-    def _controller_ref(self, ref: str) -> str:
+    def controller_ref(self, ref: str) -> str:
         """A ``file.py:Class`` reference with its file taken from the spec's folder."""
         path, sep, cls = ref.rpartition(":")
         if sep and path.endswith(".py"):
-            return f"{self._path(path).resolve()}:{cls}"
+            return f"{self.path(path).resolve()}:{cls}"
         return ref
-
-    def _run_job(self, point: Mapping[str, Any]) -> Job:
-        fields: dict[str, Any] = {}
-        overrides: list[str] = []
-        for name, value in point.items():
-            if name in AXES:
-                field, convert, _ = AXES[name]
-                fields[field] = convert(name, value)
-            else:
-                overrides.append(f"{name}={_number_text(value)}")
-        if "controller" in fields:
-            fields["controller"] = self._controller_ref(fields["controller"])
-        if fields.get("geometry"):
-            fields["geometry"] = str(self._path(fields["geometry"]).resolve())
-        where = ", ".join(f"{k}={_text(v)}" for k, v in point.items()) or "the base run"
-        try:
-            spec = RunSpec.from_settings(overrides, **fields)
-            from recorder.backends import check_options  # noqa: PLC0415 (recorder is optional)
-
-            check_options(spec)
-            spec.build()  # the controller and its parameters, validated by their own code
-        except CampaignError:
-            raise
-        except AsteriskError as err:
-            raise CampaignError(f"run {where}: {err.problem}", err.fix) from err
-        return Job(
-            _run_id({"spec": spec.to_json(), "controller_file": _file_hash(spec.controller)}),
-            "run",
-            spec.to_json(),
-            _spec_columns(spec),
-        )
 
     def log_files(self) -> list[Path]:
         """The logs of a replay campaign: each file given, and each folder's ``*.mcap``."""
         out: list[Path] = []
         for text in self.logs:
-            p = self._path(text)
+            p = self.path(text)
             if p.is_dir():
                 found = sorted(p.glob("*.mcap"))
                 if not found:
@@ -404,59 +304,9 @@ class CampaignSpec:
                 raise CampaignError(f"log {p} does not exist", "give an .mcap file or a folder")
         return [p.resolve() for p in out]
 
-    def _given_ref(self, point: Mapping[str, Any]) -> str | None:
+    def given_ref(self, point: Mapping[str, Any]) -> str | None:
         ref = point.get("controller")
-        return None if ref is None else self._controller_ref(str(ref))
-
-    def _replay_job(self, log: Path, point: Mapping[str, Any]) -> Job:
-        ref = self._given_ref(point)
-        overrides = {n: _number_text(v) for n, v in point.items() if n != "controller"}
-        _check_replay(log, ref, overrides)
-        payload = {
-            "log": str(log),
-            "controller": ref,
-            "overrides": overrides,
-            "mode": self.replay_mode,
-            "tolerance": self.tolerance,
-        }
-        digest = hashlib.sha256(log.read_bytes()).hexdigest()
-        key = payload | {"log": digest, "controller_file": _file_hash(ref or "")}
-        columns: list[tuple[str, Any]] = [
-            ("log_source", str(log)),
-            ("log_name", log.stem),
-            ("log_sha256", digest),
-            ("controller", ref),
-            ("replay_mode", self.replay_mode),
-            ("tolerance", self.tolerance),
-            ("overrides", ", ".join(f"{k}={v}" for k, v in sorted(overrides.items())) or None),
-            *sorted(overrides.items()),
-        ]
-        return Job(_run_id(key), "replay", json.dumps(payload, sort_keys=True), tuple(columns))
-
-
-def _parameter_names(
-    points: Sequence[Mapping[str, Any]], ref_of: Callable[[str], str]
-) -> dict[str, frozenset[str]]:
-    """The parameter names (controller's and, in a climb, the gait's) of each controller the
-    points run; a controller that cannot be built is left out (its run's build says why)."""
-    from asterisk_logs.controllers import make_controller  # noqa: PLC0415
-    from asterisk_logs.geometry import default_model  # noqa: PLC0415
-    from asterisk_logs.run import gait_parameter_names  # noqa: PLC0415
-
-    model = default_model()
-    out: dict[str, frozenset[str]] = {}
-    climbs = any(str(p.get("scenario", "")) == "climb" for p in points)
-    gait = gait_parameter_names() if climbs else frozenset()
-    for point in points:
-        ref = ref_of(str(point.get("controller", "proposed")))
-        if ref in out:
-            continue
-        try:
-            params = make_controller(ref, model).params
-        except AsteriskError:
-            continue
-        out[ref] = frozenset(str(d["name"]) for d in params.describe()) | gait
-    return out
+        return None if ref is None else self.controller_ref(str(ref))
 
 
 def _pairs_or_lists(table: Any) -> list[tuple[str, list[Any]]]:
@@ -470,65 +320,6 @@ def _pairs_or_lists(table: Any) -> list[tuple[str, list[Any]]]:
                 raise CampaignError(f"grid.{name} has {v!r}", "give strings, numbers or booleans")
         out.append((str(name), vs))
     return out
-
-
-def _replay_names(log: Path, ref: str | None) -> frozenset[str]:
-    """The parameter names the replay of ``log`` through ``ref`` (None: the log's own
-    controller) takes: the controller's, and the gait's for a climb."""
-    from asterisk_logs.controllers import make_controller  # noqa: PLC0415
-    from asterisk_logs.log.load import open_log  # noqa: PLC0415
-    from asterisk_logs.log.model import recorded_model  # noqa: PLC0415
-    from asterisk_logs.run import gait_parameter_names  # noqa: PLC0415
-
-    try:
-        opened = open_log(log, topics=None)
-        logged = opened.metadata.get("controller", {}).get("ref", "proposed")
-        params = make_controller(ref or logged, recorded_model(opened), builtin_only=not ref)
-    except AsteriskError as err:
-        raise CampaignError(f"replay of {log.name}: {err.problem}", err.fix) from err
-    except KeyError as err:
-        raise CampaignError(f"{log} is not a log asterisk record wrote", "give another") from err
-    names = frozenset(str(d["name"]) for d in params.params.describe())
-    return names | (gait_parameter_names() if "gait" in opened.metadata else frozenset())
-
-
-def _check_replay(log: Path, ref: str | None, overrides: Mapping[str, str]) -> None:
-    """Refuse a controller or parameter the replay could not take, before anything runs."""
-    from asterisk_logs.controllers import make_controller  # noqa: PLC0415
-    from asterisk_logs.log.load import open_log  # noqa: PLC0415
-    from asterisk_logs.log.model import recorded_model  # noqa: PLC0415
-    from asterisk_logs.run import split_overrides  # noqa: PLC0415
-
-    try:
-        opened = open_log(log, topics=None)
-        meta = opened.metadata
-        logged = meta.get("controller", {}).get("ref", "proposed")
-        controller_overrides, _ = split_overrides(dict(overrides), "gait" in meta)
-        model = recorded_model(opened)
-        make_controller(ref or logged, model, controller_overrides, builtin_only=ref is None)
-    except AsteriskError as err:
-        raise CampaignError(f"replay of {log.name}: {err.problem}", err.fix) from err
-    except KeyError as err:
-        raise CampaignError(f"{log} is not a log asterisk record wrote", "give another") from err
-
-
-def _spec_columns(spec: RunSpec) -> Pairs:
-    """The catalogue's parameter columns of a run: its description's fields, then each
-    controller and gait parameter it changes as its own column."""
-    l_mm = None if spec.rung_spacing_m is None else round(spec.rung_spacing_m * 1000.0, 9)
-    columns: list[tuple[str, Any]] = [
-        ("scenario", spec.scenario),
-        ("controller", spec.controller),
-        ("backend", spec.backend),
-        ("servo", spec.servo),
-        ("l_mm", l_mm),
-        ("rungs", spec.rungs),
-        ("duration_s", spec.duration_s),
-        ("seed", spec.seed),
-        ("geometry", spec.geometry),
-    ]
-    columns += [*spec.overrides, *spec.gait_overrides]
-    return tuple(columns)
 
 
 def _key(name: str) -> str:
