@@ -8,8 +8,10 @@ or a killed process sees the previous catalogue or the new one, never half of on
 
 Columns: ``run_id``, ``status`` (done or failed), ``error`` (a failed run's first line), the
 run's parameters (one column each), its metrics, ``wall_s``, ``log`` (relative to the
-folder), ``host``. Queries are pandas' :meth:`pandas.DataFrame.query` (docs/campaigns.md
-says why not DuckDB).
+folder), ``host`` (the worker's machine) and ``description``: what the worker was given, a
+RunSpec's canonical JSON (``RunSpec.from_json``) or a replay's log, controller and
+parameters. Queries are pandas' :meth:`pandas.DataFrame.query` (docs/campaigns.md says why
+not DuckDB).
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ SPEC = "spec.toml"
 ENVIRONMENT = "environment.json"
 #: The columns every row has, first, in this order (parameters and metrics follow).
 LEADING = ("run_id", "kind", "status", "error")
-TRAILING = ("wall_s", "log", "host")
+TRAILING = ("wall_s", "log", "host", "description")
 #: Packages whose versions decide a run's numbers or how it ran.
 PACKAGES = (
     "asterisk-logs",

@@ -98,8 +98,9 @@ def prepare_folder(spec: CampaignSpec, folder: Path, force: bool = False) -> Non
 
 
 @contextlib.contextmanager
-def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
-    """A Dask client of ``scheduler``'s cluster, or of a local cluster of ``workers``."""
+def _client(workers: int | None, scheduler: str | None, processes: bool) -> Iterator[Any]:
+    """A Dask client of ``scheduler``'s cluster, or of a local cluster of ``workers``
+    (worker processes, or threads of this one when not ``processes``)."""
     from distributed import Client, LocalCluster  # noqa: PLC0415 (only when a campaign runs)
 
     if scheduler is not None:
@@ -114,14 +115,16 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
             yield client
         return
     n = workers if workers is not None else max(1, os.cpu_count() or 1)
+    # Threads of this process talk in-process (no host); worker processes over loopback only.
+    where = {"host": "127.0.0.1"} if processes else {}
     with (
         LocalCluster(  # type: ignore[no-untyped-call]
             n_workers=n,
             threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
+            processes=processes,
             dashboard_address="127.0.0.1:0",
             silence_logs=logging.ERROR,
+            **where,
         ) as cluster,
         Client(cluster) as client,  # type: ignore[no-untyped-call]
     ):
@@ -169,12 +172,14 @@ def run_campaign(
     workers: int | None = None,
     scheduler: str | None = None,
     force: bool = False,
+    processes: bool = True,
     progress: Progress | None = None,
     submit: Callable[[Job], None] | None = None,
 ) -> CampaignResult:
     """Run every run of ``spec`` the catalogue of ``folder`` lacks or has as failed (module
     docstring); ``workers``: local workers (default: one per core); ``scheduler``: an
-    existing cluster's address instead; ``submit``: called with each job as it is submitted."""
+    existing cluster's address instead; ``processes``: False runs the local workers as
+    threads of this process (tests, a debugger); ``submit``: called with each submitted job."""
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers {workers}", "give 1 or more workers")
     out = Path(folder)
@@ -189,7 +194,7 @@ def run_campaign(
     by_key: dict[str, Job] = {}
     try:
         if todo:
-            with _client(workers, scheduler) as client:
+            with _client(workers, scheduler, processes) as client:
                 from distributed import as_completed  # noqa: PLC0415
 
                 tell.start(len(todo), skipped, _dashboard(client))
@@ -230,6 +235,7 @@ def _row_of(future: Any, job: Job) -> Row:
     except Exception as err:  # a lost worker fails one run, not the campaign
         row = {"status": "failed", "error": first_line(err), "run_id": job.run_id, "log": None}
     row["kind"] = job.kind
+    row["description"] = job.payload
     return {**dict(job.params), **row}
 
 

@@ -74,7 +74,7 @@ def _shown(frame: Any) -> list[str]:
     import pandas as pd  # noqa: PLC0415
 
     metrics = [c for c in DEFAULT_METRICS if c in frame.columns]
-    bookkeeping = {"run_id", "kind", "status", "error", "log", "host", "wall_s"}
+    bookkeeping = {"run_id", "kind", "status", "error", "log", "host", "wall_s", "description"}
     skip = bookkeeping | set(metrics) | _metric_like(frame)
     params = [
         c
