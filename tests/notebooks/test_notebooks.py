@@ -13,11 +13,12 @@ ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 
-def test_there_are_three_notebooks() -> None:
+def test_there_are_four_notebooks() -> None:
     assert [p.stem for p in NOTEBOOKS] == [
         "01_quick_start",
         "02_modified_controller",
         "03_paper_analysis",
+        "04_campaign",
     ]
 
 
