@@ -76,19 +76,15 @@ def _typed(frame: pd.DataFrame) -> pd.DataFrame:
         col = out[name]
         if col.dtype != object and not pd.api.types.is_string_dtype(col):
             continue
-        present = col.dropna()
-        if present.empty:
+        kind = pd.api.types.infer_dtype(col, skipna=True)
+        if kind == "empty":
             out[name] = pd.Series([None] * len(col), index=col.index, dtype=object)
-            continue
-        if all(isinstance(v, bool) for v in present):
-            continue
-        try:
-            if all(isinstance(v, str | int | float) and not isinstance(v, bool) for v in present):
+        elif kind != "boolean":
+            try:  # numbers, numbers as text (a parameter's values), or both (a resumed run's)
                 out[name] = pd.to_numeric(col)
-                continue
-        except (ValueError, TypeError):
-            pass
-        out[name] = col.map(lambda v: None if _missing(v) else str(v)).astype(object)
+            except (ValueError, TypeError):
+                if kind != "string":
+                    out[name] = col.map(lambda v: None if _missing(v) else str(v)).astype(object)
     return out
 
 

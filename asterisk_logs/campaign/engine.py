@@ -5,7 +5,8 @@
 their log), and submits the others to a Dask cluster: by default a ``LocalCluster`` on this
 machine (one process per worker, one thread each: a controller is Python and holds the GIL;
 scheduler and dashboard on 127.0.0.1), or the cluster of ``scheduler`` (``tcp://host:port``).
-Each finished task's row goes into the catalogue at once (:mod:`.catalogue`); a task that
+Each finished task's row goes into the catalogue at once (:mod:`.catalogue`; tasks that
+finish while it is being written go in with the next rewrite); a task that
 fails, or whose worker died, is a ``failed`` row and the others go on. Nothing but data
 crosses to a worker: JSON text and paths, the task named by its module.
 """
@@ -210,14 +211,18 @@ def run_campaign(
                     by_key[key] = job
                     if submit is not None:
                         submit(job)
-                for future in as_completed(futures):  # type: ignore[no-untyped-call]
-                    job = by_key[future.key]
-                    row = _row_of(future, job)
-                    rows[job.run_id] = row
-                    write_catalogue(out, _in_order(rows, jobs))
-                    ran += 1
-                    failed += row["status"] != "done"
-                    tell.finished(row)
+                # Runs that finished while the catalogue was written go in together: one
+                # rewrite per batch keeps a campaign of 10,000 short runs from being spent on it.
+                completed = as_completed(futures)  # type: ignore[no-untyped-call]
+                for batch in completed.batches():  # type: ignore[no-untyped-call]
+                    done = [_row_of(future, by_key[future.key]) for future in batch]
+                    for row in done:
+                        rows[row["run_id"]] = row
+                    write_catalogue(out, _in_order(rows, jobs))  # before anything can stop us
+                    for row in done:
+                        ran += 1
+                        failed += row["status"] != "done"
+                        tell.finished(row)
         else:
             tell.start(0, skipped, None)
     finally:
@@ -233,7 +238,8 @@ def _row_of(future: Any, job: Job) -> Row:
     try:
         row: Row = dict(future.result())
     except Exception as err:  # a lost worker fails one run, not the campaign
-        row = {"status": "failed", "error": first_line(err), "run_id": job.run_id, "log": None}
+        row = {"status": "failed", "error": first_line(err), "log": None}
+    row["run_id"] = job.run_id
     row["kind"] = job.kind
     row["description"] = job.payload
     return {**dict(job.params), **row}

@@ -53,8 +53,7 @@ CONTROLLERS = textwrap.dedent("""
 
 
 def _payloads(path: Path) -> dict[str, list[tuple[int, bytes]]]:
-    """Every message of a log but the start and end notes (their text names the log's run
-    and its wall clock), by topic."""
+    """Every message of a log, by topic (its metadata differs: the wall clock of its start)."""
     log = open_log(path)
     out = {}
     for topic in log.topics:
@@ -106,24 +105,28 @@ class StopAfter(Progress):
             raise KeyboardInterrupt
 
 
+GAINS = [0.05, 0.1, 0.2, 0.3, 0.4, 0.5]
+
+
 def test_an_interrupted_campaign_resumes_with_only_the_rest(tmp_path: Path) -> None:
     spec = CampaignSpec.from_dict(
-        {"base": {"scenario": "hold", "duration": 0.2}, "grid": {"K1z": [0.05, 0.1, 0.2, 0.3]}}
+        {"base": {"scenario": "hold", "duration": 0.2}, "grid": {"K1z": GAINS}}
     )
     # Workers as threads of this process here (the recorder then runs off the main thread).
     with pytest.raises(KeyboardInterrupt):
         run_campaign(spec, tmp_path, workers=2, processes=False, progress=StopAfter(2))
     half = runs(tmp_path)  # a whole catalogue: the rows finished before the interrupt
-    assert len(half) == 2 and set(half["status"]) == {"done"}
+    n = len(half)
+    assert 2 <= n < len(GAINS) and set(half["status"]) == {"done"}
     assert all((tmp_path / p).is_file() for p in half["log"])
     again = run_campaign(spec, tmp_path, workers=2, processes=False)
-    assert (again.skipped, again.ran, again.failed) == (2, 2, 0)
-    assert sorted(again.runs["K1z"]) == [0.05, 0.1, 0.2, 0.3]
-    assert len(list((tmp_path / "runs").glob("*.mcap"))) == 4
+    assert (again.skipped, again.ran, again.failed) == (n, len(GAINS) - n, 0)
+    assert sorted(again.runs["K1z"]) == GAINS
+    assert len(list((tmp_path / "runs").glob("*.mcap"))) == len(GAINS)
     # A log lost since counts as not done; the same spec again runs that one only.
     (tmp_path / again.runs["log"][0]).unlink()
     third = run_campaign(spec, tmp_path, workers=1, processes=False)
-    assert (third.skipped, third.ran) == (3, 1)
+    assert (third.skipped, third.ran) == (len(GAINS) - 1, 1)
 
 
 def test_a_failing_run_is_recorded_and_the_others_go_on(
