@@ -26,6 +26,7 @@ import pandas as pd
 
 from asterisk_logs.campaign.catalogue import (
     CATALOGUE,
+    ENVIRONMENT,
     SPEC,
     read_catalogue,
     write_catalogue,
@@ -39,6 +40,8 @@ from asterisk_logs.campaign.tasks import RUNS_FOLDER, TASKS, first_line
 __all__ = ["CampaignResult", "Progress", "prepare_folder", "run_campaign"]
 
 Row = dict[str, Any]
+#: How long to wait for an existing scheduler to answer.
+CONNECT_TIMEOUT = "10s"
 
 
 class Progress:
@@ -73,18 +76,17 @@ class CampaignResult:
         return bool((self.runs["status"] == "done").all()) if len(self.runs) else True
 
 
-def prepare_folder(spec: CampaignSpec, folder: Path, force: bool = False) -> None:
-    """Make the campaign folder; refuse one that holds another campaign (unless ``force``,
-    which keeps the catalogue's rows and stores the new spec)."""
+def check_folder(spec: CampaignSpec, folder: Path, force: bool = False) -> None:
+    """Refuse, before anything is written, a folder that holds another campaign (unless
+    ``force``: its rows stay and the new spec's runs are added) or is not a campaign's."""
     if folder.exists() and not folder.is_dir():
         raise CampaignError(f"--out {folder} is a file", "give a folder")
     if not folder.parent.is_dir():
         raise CampaignError(
             f"--out {folder}: the folder {folder.parent} does not exist", "create it first"
         )
-    text = spec.to_toml()
     stored = folder / SPEC
-    if stored.is_file() and stored.read_text() != text and not force:
+    if stored.is_file() and stored.read_text() != spec.to_toml() and not force:
         raise CampaignError(
             f"{folder} holds another campaign (its {SPEC} differs)",
             "give another --out, or add --force to run this spec there too",
@@ -94,8 +96,13 @@ def prepare_folder(spec: CampaignSpec, folder: Path, force: bool = False) -> Non
             f"{folder} is a folder that is not empty and not a campaign",
             "give another --out, or add --force",
         )
+
+
+def prepare_folder(spec: CampaignSpec, folder: Path, force: bool = False) -> None:
+    """Make the campaign folder (:func:`check_folder` first) with ``runs/`` and the spec."""
+    check_folder(spec, folder, force)
     (folder / RUNS_FOLDER).mkdir(parents=True, exist_ok=True)
-    stored.write_text(text)
+    (folder / SPEC).write_text(spec.to_toml())
 
 
 @contextlib.contextmanager
@@ -106,7 +113,7 @@ def _client(workers: int | None, scheduler: str | None, processes: bool) -> Iter
 
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="10s")  # type: ignore[no-untyped-call]
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)  # type: ignore[no-untyped-call]
         except (OSError, TimeoutError) as err:
             raise CampaignError(
                 f"no Dask scheduler answers at {scheduler} ({first_line(err)})",
@@ -185,51 +192,66 @@ def run_campaign(
         raise CampaignError(f"--workers {workers}", "give 1 or more workers")
     out = Path(folder)
     jobs = spec.jobs()  # every run validated before anything is written
-    prepare_folder(spec, out, force)
-    write_environment(out, {"scheduler": scheduler or "local", "workers": workers})
-    rows = _done_rows(out)
+    check_folder(spec, out, force)
+    rows = _done_rows(out) if out.is_dir() else {}
     todo = [j for j in jobs if not _is_done(rows.get(j.run_id, {}), out)]
     skipped = len(jobs) - len(todo)
     tell = progress or Progress()
     ran = failed = 0
-    by_key: dict[str, Job] = {}
-    try:
-        if todo:
-            with _client(workers, scheduler, processes) as client:
-                from distributed import as_completed  # noqa: PLC0415
-
-                tell.start(len(todo), skipped, _dashboard(client))
-                runs_dir = str((out / RUNS_FOLDER).resolve())
-                futures = []
-                for job in todo:
-                    # A key of its own: an existing cluster may remember an earlier try's.
-                    key = f"asterisk-{job.kind}-{job.run_id}-{uuid.uuid4().hex[:8]}"
-                    task = TASKS[job.kind]
-                    futures.append(
-                        client.submit(task, job.payload, job.run_id, runs_dir, key=key, pure=False)
-                    )
-                    by_key[key] = job
-                    if submit is not None:
-                        submit(job)
-                # Runs that finished while the catalogue was written go in together: one
-                # rewrite per batch keeps a campaign of 10,000 short runs from being spent on it.
-                completed = as_completed(futures)  # type: ignore[no-untyped-call]
-                for batch in completed.batches():  # type: ignore[no-untyped-call]
-                    done = [_row_of(future, by_key[future.key]) for future in batch]
-                    for row in done:
-                        rows[row["run_id"]] = row
-                    write_catalogue(out, _in_order(rows, jobs))  # before anything can stop us
-                    for row in done:
-                        ran += 1
-                        failed += row["status"] != "done"
-                        tell.finished(row)
-        else:
-            tell.start(0, skipped, None)
-    finally:
-        tell.close()
+    with contextlib.ExitStack() as stack:
+        # A cluster that cannot be reached is refused before anything is written.
+        client = stack.enter_context(_client(workers, scheduler, processes)) if todo else None
+        prepare_folder(spec, out, force)
+        if todo or not (out / ENVIRONMENT).is_file():  # where the new runs run
+            write_environment(out, {"scheduler": scheduler or "local", "workers": workers})
+        stack.callback(tell.close)
+        tell.start(len(todo), skipped, None if client is None else _dashboard(client))
+        if client is not None:
+            ran, failed = _run_jobs(client, todo, jobs, rows, out, tell, submit)
     catalogue = write_catalogue(out, _in_order(rows, jobs))
     mine = catalogue[catalogue["run_id"].isin([j.run_id for j in jobs])].reset_index(drop=True)
     return CampaignResult(out, mine, ran, failed, skipped)
+
+
+def _run_jobs(  # noqa: PLR0917 (the campaign's state, passed once)
+    client: Any,
+    todo: list[Job],
+    jobs: list[Job],
+    rows: dict[str, Row],
+    out: Path,
+    tell: Progress,
+    submit: Callable[[Job], None] | None,
+) -> tuple[int, int]:
+    """Submit ``todo`` and put each finished run's row into ``rows`` and the catalogue;
+    (runs finished, of which failed)."""
+    from distributed import as_completed  # noqa: PLC0415
+
+    runs_dir = str((out / RUNS_FOLDER).resolve())
+    by_key: dict[str, Job] = {}
+    futures = []
+    for job in todo:
+        # A key of its own: an existing cluster may remember an earlier try's.
+        key = f"asterisk-{job.kind}-{job.run_id}-{uuid.uuid4().hex[:8]}"
+        futures.append(
+            client.submit(TASKS[job.kind], job.payload, job.run_id, runs_dir, key=key, pure=False)
+        )
+        by_key[key] = job
+        if submit is not None:
+            submit(job)
+    ran = failed = 0
+    # Runs that finished while the catalogue was written go in together: one rewrite per
+    # batch keeps a campaign of 10,000 short runs from being spent on it.
+    completed = as_completed(futures)  # type: ignore[no-untyped-call]
+    for batch in completed.batches():  # type: ignore[no-untyped-call]
+        done = [_row_of(future, by_key[future.key]) for future in batch]
+        for row in done:
+            rows[row["run_id"]] = row
+        write_catalogue(out, _in_order(rows, jobs))  # before anything can stop us
+        for row in done:
+            ran += 1
+            failed += row["status"] != "done"
+            tell.finished(row)
+    return ran, failed
 
 
 def _row_of(future: Any, job: Job) -> Row:

@@ -238,6 +238,18 @@ def test_sweep_runs_on_an_existing_scheduler(tmp_path: Path) -> None:
             p.wait(timeout=30)
 
 
+def test_a_scheduler_that_does_not_answer_is_refused_before_anything_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from asterisk_logs.campaign import engine  # noqa: PLC0415
+
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", "1s")
+    argv = ["sweep", "--grid", "K1z=0.1", "--scheduler", "tcp://127.0.0.1:9", "--out"]
+    assert main([*argv, str(tmp_path / "out")]) == 2
+    assert "no Dask scheduler answers at tcp://127.0.0.1:9" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize(
     "argv",
     [
