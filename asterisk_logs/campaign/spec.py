@@ -7,6 +7,7 @@ The TOML form (``asterisk sweep SPEC.toml``; docs/campaigns.md)::
     scenario = "paper-lift"
     duration = 0.5
     [grid]                       # one axis per name: every combination, in this order
+                                 # ([[grid]] sections instead: several grids, one after another)
     controller = ["proposed", "previous"]
     K1z = [0.05, 0.1]
     [[runs]]                     # single runs added after the grid (base settings apply)
@@ -54,6 +55,7 @@ DEFAULT_TOLERANCE = 1e-9
 
 Value = str | int | float | bool
 Pairs = tuple[tuple[str, Any], ...]
+Grid = tuple[tuple[str, tuple[Any, ...]], ...]
 
 
 def _text(value: Any) -> str:
@@ -147,7 +149,9 @@ class CampaignSpec:
     #: Settings every run has, (name, value).
     base: Pairs = ()
     #: Axes of the grid, (name, values), in order: every combination runs.
-    grid: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    grid: Grid = ()
+    #: More grids, each expanded as ``grid`` is, after it (TOML: ``[[grid]]`` sections).
+    grids: tuple[Grid, ...] = ()
     #: Single runs added after the grid, each its own (name, value) settings.
     runs: tuple[Pairs, ...] = ()
     #: Replay: the logs (.mcap files or folders) to replay.
@@ -166,7 +170,7 @@ class CampaignSpec:
             )
         if not (math.isfinite(self.tolerance) and self.tolerance >= 0):
             raise CampaignError(f"tolerance {self.tolerance!r}", "give a finite number >= 0")
-        for name, values in self.grid:
+        for name, values in (axis for g in self.all_grids() for axis in g):
             if not values:
                 raise CampaignError(f"grid axis {name} has no values", "give it at least one")
             if len(set(map(_text, values))) != len(values):
@@ -186,7 +190,8 @@ class CampaignSpec:
 
     def settings_names(self) -> list[tuple[str, str]]:
         """(name, where it is set) of every setting of the spec."""
-        out = [(n, "base") for n, _ in self.base] + [(n, "grid") for n, _ in self.grid]
+        out = [(n, "base") for n, _ in self.base]
+        out += [(n, "grid") for g in self.all_grids() for n, _ in g]
         return out + [(n, "runs") for r in self.runs for n, _ in r]
 
     # ------------------------------------------------------------ reading
@@ -211,9 +216,11 @@ class CampaignSpec:
                 f"unknown keys {sorted(unknown)} in the campaign spec",
                 "use mode, [base], [grid], [[runs]] and [replay]",
             )
-        grid = []
-        for name, values in _pairs_or_lists(data.get("grid", {})):
-            grid.append((name, tuple(values)))
+        tables = data.get("grid", {})
+        grids = [
+            tuple((name, tuple(values)) for name, values in _pairs_or_lists(table))
+            for table in (tables if isinstance(tables, list) else [tables])
+        ]
         runs = data.get("runs", [])
         if not isinstance(runs, list):
             raise CampaignError("runs is not a list of tables", "write [[runs]] sections")
@@ -231,7 +238,8 @@ class CampaignSpec:
         return cls(
             mode=str(data.get("mode", "run")),
             base=_pairs(data.get("base", {}), "base"),
-            grid=tuple(grid),
+            grid=grids[0] if grids else (),
+            grids=tuple(grids[1:]),
             runs=tuple(_pairs(r, "runs") for r in runs),
             logs=tuple(str(x) for x in logs),
             replay_mode=str(replay.get("mode", "free")),
@@ -244,9 +252,10 @@ class CampaignSpec:
         lines = [f"mode = {_toml(self.mode)}"]
         if self.base:
             lines += ["", "[base]", *(f"{_key(n)} = {_toml(v)}" for n, v in self.base)]
-        if self.grid:
-            lines += ["", "[grid]"]
-            lines += [f"{_key(n)} = [{', '.join(_toml(v) for v in vs)}]" for n, vs in self.grid]
+        many = bool(self.grids)
+        for grid in self.all_grids():
+            lines += ["", "[[grid]]" if many else "[grid]"]
+            lines += [f"{_key(n)} = [{', '.join(_toml(v) for v in vs)}]" for n, vs in grid]
         for run in self.runs:
             lines += ["", "[[runs]]", *(f"{_key(n)} = {_toml(v)}" for n, v in run)]
         if self.mode == "replay":
@@ -256,14 +265,19 @@ class CampaignSpec:
         return "\n".join(lines) + "\n"
 
     # ---------------------------------------------------------- expanding
+    def all_grids(self) -> list[Grid]:
+        """``grid`` (when it has axes), then ``grids``."""
+        return ([self.grid] if self.grid else []) + [g for g in self.grids if g]
+
     def points(self) -> list[dict[str, Any]]:
-        """The settings of every run: base, then each grid combination (or none), then the
-        list's runs."""
+        """The settings of every run: base, then each combination of each grid (none: one
+        run of the base alone, unless the list has runs), then the list's runs."""
         base = dict(self.base)
-        names = [n for n, _ in self.grid]
         out: list[dict[str, Any]] = []
-        if self.grid or not self.runs:
-            for combo in itertools.product(*(vs for _, vs in self.grid)):
+        grids = self.all_grids() or ([] if self.runs else [()])
+        for grid in grids:
+            names = [n for n, _ in grid]
+            for combo in itertools.product(*(vs for _, vs in grid)):
                 out.append(base | dict(zip(names, combo, strict=True)))
         out += [base | dict(r) for r in self.runs]
         return out

@@ -139,3 +139,24 @@ def test_plot_writes_a_png_and_refuses_unknown_columns(tmp_path: Path) -> None:
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(CampaignError, match="'E_max' is not a column"):
         plot_metric(frame, "E_max", "K1z", None, tmp_path / "n.png")
+
+
+def test_the_documented_robustness_campaign_is_the_scripts_climbs() -> None:
+    import re  # noqa: PLC0415
+    import tomllib  # noqa: PLC0415
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "campaigns.md").read_text()
+    section = page.split("### The robustness benchmark as a campaign", 1)[1]
+    text = re.findall(r"```toml\n(.*?)```", section, flags=re.S)[0]
+    spec = CampaignSpec.from_dict(tomllib.loads(text))
+    points = spec.points()
+    # benchmarks/robustness.py: 22 spacings x 2 controllers x 2 servo laws, then 20 seeds
+    # per controller at 300 mm with realistic servos.
+    assert len(points) == 22 * 2 * 2 + 2 * 20
+    nominal = {(p["controller"], p["realistic"], p["l"]) for p in points if "seed" not in p}
+    assert len(nominal) == 88 and {mm for _, _, mm in nominal} == set(range(245, 351, 5))
+    seeded = [p for p in points if "seed" in p]
+    assert {(p["l"], p["realistic"]) for p in seeded} == {(300, True)}
+    assert sorted({p["seed"] for p in seeded}) == list(range(1, 21))
+    again = CampaignSpec.from_dict(tomllib.loads(spec.to_toml()))
+    assert again.points() == points
