@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from asterisk_logs.controllers.base import Controller, parse_overrides
+from asterisk_logs.controllers.registry import REGISTRY
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.geometry import RobotModel, default_model, load_model
 from asterisk_logs.scenarios import SCENARIOS, Scenario, prepare
@@ -108,6 +109,14 @@ class RunSpec:
     def __post_init__(self) -> None:
         for name in ("overrides", "gait_overrides", "backend_options"):
             object.__setattr__(self, name, _pairs(getattr(self, name)))
+        # One form per value, so that equal runs hash equal (5 and 5.0 s, "3" and 3 rungs).
+        for name, kind in (("duration_s", float), ("rung_spacing_m", float)):
+            object.__setattr__(self, name, _number(name, getattr(self, name), kind))
+        for name in ("rungs", "seed"):
+            value = _number(name, getattr(self, name), int)
+            if value is not None and value < 1:
+                raise ParameterError(f"{name} = {value}", f"give a whole {name} >= 1")
+            object.__setattr__(self, name, value)
         if self.scenario not in SCENARIOS:
             raise ParameterError(
                 f"unknown scenario {self.scenario!r}", f"choose one of {', '.join(SCENARIOS)}"
@@ -121,7 +130,9 @@ class RunSpec:
                     f"--l {self.rung_spacing_m * 1e3:g} mm",
                     f"give a rung spacing of {lo * 1e3:g}..{hi * 1e3:g} mm",
                 )
-        if self.duration_s is not None and not self.duration_s > 0:
+        if self.duration_s is not None and not (
+            math.isfinite(self.duration_s) and self.duration_s > 0
+        ):
             raise ParameterError(
                 f"--duration {self.duration_s}", "give a positive number of seconds"
             )
@@ -236,9 +247,11 @@ class RunSpec:
         scenario = run.get("scenario", "paper-lift")
         rungs = run.get("rungs") if scenario == "climb" else None
         spacing = metadata.get("robot_geometry", {}).get("ladder.rung_spacing_m")
+        controller = metadata.get("controller", {})
         return cls(
-            scenario=scenario if scenario in SCENARIOS else "hold",
-            controller=metadata.get("controller", {}).get("ref", "proposed"),
+            scenario=scenario,
+            controller=controller.get("ref", "proposed"),
+            overrides=_changed_parameters(controller),
             backend=run.get("backend", "sim"),
             rungs=None if rungs is None else int(rungs),
             rung_spacing_m=None if spacing is None else float(spacing),
@@ -255,3 +268,35 @@ class Experiment:
     model: RobotModel
     scenario: Scenario
     controller: Controller
+
+
+def _number(name: str, value: Any, kind: type[float] | type[int]) -> Any:
+    """``value`` as ``kind`` (None stays None); a ParameterError naming ``name`` otherwise."""
+    if value is None:
+        return None
+    try:
+        out = kind(value)
+    except (TypeError, ValueError) as err:
+        raise ParameterError(f"{name} = {value!r}", f"give a number for {name}") from err
+    if kind is int and out != float(value):
+        raise ParameterError(f"{name} = {value!r}", f"give a whole number for {name}")
+    return out
+
+
+def _changed_parameters(record: Mapping[str, str]) -> tuple[tuple[str, str], ...]:
+    """The parameters a log's ``controller`` record gives other values than a built-in
+    controller's defaults (an older log's overrides); none for a controller not built in,
+    which is never imported for this."""
+    cls = REGISTRY.get(record.get("ref", ""))
+    if cls is None or "params" not in record:
+        return ()
+    try:
+        logged = {p["name"]: p["value"] for p in json.loads(record["params"])}
+    except (ValueError, TypeError, KeyError):
+        return ()
+    defaults = {p["name"]: p["value"] for p in cls.params_type().describe()}
+    return tuple(
+        (k, json.dumps(v) if isinstance(v, bool) else str(v))
+        for k, v in sorted(logged.items())
+        if k in defaults and v != defaults[k]
+    )

@@ -40,7 +40,7 @@ from asterisk_logs.geometry import default_model
 from asterisk_logs.log.load import open_log
 from asterisk_logs.scenarios import hold
 from recorder import record as record_module
-from recorder.record import record_sim
+from recorder.simulated import record_sim
 
 WRITE_RATIO_TARGET = 5.0
 WRITE_US_TARGET = 350.0

@@ -1,11 +1,11 @@
 """Record an experiment: the control loop with a log observer writing every channel.
 
 :func:`record_run` runs a scenario on any backend (its :class:`BackendRecording`, looked up by
-name in :mod:`recorder.backends`) and writes the MCAP log of :mod:`asterisk_logs.log.schema`;
-``record_sim`` is that path on the simulated robot. SIGINT and SIGTERM stop the run between two
-ticks and finish the file cleanly (summary, index); a controller stalled in a step does not
-reach the next tick, so :data:`STALL_S` after the signal a watchdog thread finishes the file
-itself and ends the process (exit 128 + the signal). The writer's timed flushes bound what a
+name in :mod:`recorder.backends`) and writes the MCAP log of :mod:`asterisk_logs.log.schema`
+(:func:`recorder.simulated.record_sim` on the simulated robot). SIGINT and SIGTERM stop the run
+between two ticks and finish the file cleanly (summary, index); a controller stalled in a step
+does not reach the next tick, so :data:`STALL_S` after the signal a watchdog thread finishes
+the file itself and ends the process (exit 128 + the signal). The timed flushes bound what a
 SIGKILL can lose.
 """
 
@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol, TypedDict, Unpack
+from typing import TYPE_CHECKING, Any, Protocol, TypedDict
 
 from asterisk_logs import __version__
 from asterisk_logs.backend import Backend
@@ -45,7 +45,7 @@ from asterisk_logs.scenarios import Scenario
 from recorder.signals import STALL_S, stop_on_signals
 
 if TYPE_CHECKING:
-    from sim.perturb import Perturbation
+    pass
 
 __all__ = [
     "BackendRecording",
@@ -54,7 +54,6 @@ __all__ = [
     "RecordOptions",
     "RecordResult",
     "record_run",
-    "record_sim",
     "run_metadata",
 ]
 
@@ -389,22 +388,3 @@ class RecordOptions(TypedDict, total=False):
     progress: Observer | None
     spec: RunSpec | None
     channels: Sequence[TickChannel]
-
-
-def record_sim(
-    model: RobotModel,
-    controller: Controller,
-    controller_ref: str,
-    scenario: Scenario,
-    out: str | Path,
-    *,
-    realistic: bool = False,
-    perturbation: Perturbation | None = None,
-    **options: Unpack[RecordOptions],
-) -> RecordResult:
-    """Run ``scenario`` in simulation and write its log to ``out``; ``perturbation``: the
-    drawn world of a seed (:mod:`sim.perturb`), kept in the ``sim`` metadata record."""
-    from recorder.simulated import SimRecording  # noqa: PLC0415 (MuJoCo only when simulating)
-
-    recording = SimRecording(model, scenario, realistic, perturbation)
-    return record_run(recording, model, controller, controller_ref, scenario, out, **options)

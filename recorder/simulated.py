@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import Any, Unpack
 
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.capabilities import gait_of
@@ -10,14 +11,14 @@ from asterisk_logs.geometry import RobotModel
 from asterisk_logs.log import schema
 from asterisk_logs.loop import RunOutcome, TickEvent
 from asterisk_logs.scenarios import Scenario
-from recorder.record import BaseRecording
+from recorder.record import BaseRecording, RecordOptions, RecordResult, record_run
 from sim.backend import SimBackend
 from sim.experiment import SETTLE_S, FallDetector, settle_hanging
 from sim.mjcf import scene_for
 from sim.perturb import Perturbation
 from sim.servo import ServoModel
 
-__all__ = ["SimRecording"]
+__all__ = ["SimRecording", "record_sim"]
 
 
 class SimRecording(BaseRecording):
@@ -83,3 +84,20 @@ class SimRecording(BaseRecording):
 
     def close(self) -> None:
         """Nothing to release (the simulation is left as it ended)."""
+
+
+def record_sim(
+    model: RobotModel,
+    controller: Controller,
+    controller_ref: str,
+    scenario: Scenario,
+    out: str | Path,
+    *,
+    realistic: bool = False,
+    perturbation: Perturbation | None = None,
+    **options: Unpack[RecordOptions],
+) -> RecordResult:
+    """Run ``scenario`` in simulation and write its log to ``out``; ``perturbation``: the
+    drawn world of a seed (:mod:`sim.perturb`), kept in the ``sim`` metadata record."""
+    recording = SimRecording(model, scenario, realistic, perturbation)
+    return record_run(recording, model, controller, controller_ref, scenario, out, **options)

@@ -17,8 +17,9 @@ from asterisk_logs.controllers.base import controller_record
 from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import ControllerState
 from asterisk_logs.kinematics import kinematics
-from asterisk_logs.log.encode import JointStateEncoder, StateEncoder, event_payload
+from asterisk_logs.log.encode import INFO, JointStateEncoder, StateEncoder, event_payload
 from asterisk_logs.log.writer import LogWriter
+from asterisk_logs.run import RUN_SPEC_RECORD
 from replay.replay import ReplayInputs, ReplayResult, state_array
 
 __all__ = ["write_replay_log"]
@@ -64,8 +65,10 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
         writer.copy_channels(channels)
         if "/events" not in writer.channels:
             writer.add_channel("/events")
+        # Not the source's run description either: this log is a replay of that run through
+        # another controller, which the ``replay`` record names.
         for name, meta in src.metadata.items():
-            if name not in ("controller", "replay"):
+            if name not in ("controller", "replay", RUN_SPEC_RECORD):
                 writer.add_metadata(name, meta)
         writer.add_metadata("controller", controller_record(ctl, str(result.report["controller"])))
         writer.add_metadata(
@@ -91,7 +94,9 @@ def write_replay_log(inputs: ReplayInputs, result: ReplayResult, out: str | Path
                 messages += [(t, order, topic, p) for t, p in zip(ch.times, payloads, strict=True)]
         first = inputs.log_time_ns[0] if len(inputs.log_time_ns) else 0
         note = f"replay ({result.mode}) of {result.report['source']} with {ctl.name}"
-        messages.append((int(first), len(channels), "/events", event_payload(int(first), 20, note)))
+        messages.append(
+            (int(first), len(channels), "/events", event_payload(int(first), INFO, note))
+        )
         for t, _, topic, payload in sorted(messages, key=lambda m: (m[0], m[1])):
             writer.write(topic, t, payload)
     return out

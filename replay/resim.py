@@ -15,7 +15,8 @@ from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.loop import Observer
 from asterisk_logs.run import RunSpec, split_overrides
 from asterisk_logs.scenarios import Scenario, climb
-from recorder.record import RecordResult, record_sim
+from recorder.record import RecordResult
+from recorder.simulated import record_sim
 from replay.replay import DEFAULT_TOLERANCE, ReplayError, ReplayInputs, compare, sha256
 
 __all__ = ["compare_resim", "resim_spec", "resimulate"]

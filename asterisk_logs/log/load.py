@@ -29,7 +29,8 @@ from asterisk_logs.log.cdr import FixedLayout
 from asterisk_logs.log.columns import FAST, FIXED_SCHEMAS
 from asterisk_logs.log.errors import LogDamageError, LogFormatError, MissingAttachmentError
 from asterisk_logs.log.metadata import check_metadata, parse_json, recovery_marks
-from asterisk_logs.log.scan import ChannelData, Scan, scan
+from asterisk_logs.log.read import scan
+from asterisk_logs.log.scan import ChannelData, Scan
 
 __all__ = [
     "FIXED_SCHEMAS",

@@ -27,7 +27,8 @@ from mcap.records import Channel
 
 from asterisk_logs.log.errors import LogFormatError
 from asterisk_logs.log.metadata import RECOVERY, recovery_marks
-from asterisk_logs.log.scan import ChannelData, Scan, scan
+from asterisk_logs.log.read import scan
+from asterisk_logs.log.scan import ChannelData, Scan
 from asterisk_logs.log.writer import LogWriter
 
 __all__ = ["Recovery", "recover"]

@@ -27,7 +27,7 @@ from mcap.records import Attachment, Channel, Schema
 
 from asterisk_logs.log.errors import LogFormatError
 
-__all__ = ["MAX_LOG_TIME_NS", "ChannelData", "LogFormatError", "Scan", "scan"]
+__all__ = ["MAX_LOG_TIME_NS", "ChannelData", "LogFormatError", "Scan"]
 
 #: Largest log time a reader keeps [ns]: int64, as every array of times here (292 years).
 MAX_LOG_TIME_NS = 2**63 - 1
@@ -139,23 +139,3 @@ class Scan:
                 for r, o in zip(rows.tolist(), offsets.tolist(), strict=True):
                     out[r] = buf[o : o + size]
         return out.tobytes()
-
-
-def scan(path: str | Path, topics: set[str] | None = None) -> Scan:
-    """Read ``path`` (module docstring); ``topics`` limits which channels are kept.
-
-    Raises :class:`LogFormatError` for a file that cannot be read or is not an MCAP file.
-    """
-    from asterisk_logs.log.walk import Walker  # noqa: PLC0415 (walk imports this module)
-
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as err:
-        raise LogFormatError(f"cannot read {p}: {err.strerror}", "check the path") from err
-    result = Scan(path=p, size=len(data))
-    Walker(data, result).run()
-    if topics is not None:
-        result.channels = {k: c for k, c in result.channels.items() if c.channel.topic in topics}
-        result.unknown = {}
-    return result

@@ -13,7 +13,7 @@ def tiny_log(tmp_path_factory: pytest.TempPathFactory) -> RecordResult:
     from asterisk_logs.controllers import make_controller  # noqa: PLC0415
     from asterisk_logs.geometry import default_model  # noqa: PLC0415
     from asterisk_logs.scenarios import Scenario  # noqa: PLC0415
-    from recorder.record import record_sim  # noqa: PLC0415
+    from recorder.simulated import record_sim  # noqa: PLC0415
 
     model = default_model()
     out = tmp_path_factory.mktemp("cli") / "hold.mcap"

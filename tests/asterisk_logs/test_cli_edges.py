@@ -18,7 +18,7 @@ from recorder.record import RecordResult
 #: Functions that do the work of a verb: none may run before every argument was checked.
 WORK = (
     "asterisk_logs.cli.calibrate.calibrate",
-    "recorder.record.record_sim",
+    "recorder.simulated.record_sim",
     "recorder.hardware.record_dynamixel",
     "recorder.backends.record",
     "sim.experiment.simulate",

@@ -15,7 +15,8 @@ import pytest
 
 from asterisk_logs.cli import main
 from asterisk_logs.cli import view as view_cli
-from recorder.record import RecordResult, record_sim
+from recorder.record import RecordResult
+from recorder.simulated import record_sim
 
 
 def listening_on(port: int) -> set[str]:

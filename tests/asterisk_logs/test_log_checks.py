@@ -18,9 +18,9 @@ from asterisk_logs.geometry import default_model
 from asterisk_logs.log.errors import LogFormatError
 from asterisk_logs.log.load import open_log
 from asterisk_logs.log.model import recorded_model
-from asterisk_logs.log.scan import scan
+from asterisk_logs.log.read import scan
 from asterisk_logs.scenarios import hold
-from recorder.record import record_sim
+from recorder.simulated import record_sim
 from tests.asterisk_logs.log_mutants import crafted, records
 
 

@@ -22,10 +22,10 @@ import pytest
 from asterisk_logs.cli import main
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.geometry import default_model
-from asterisk_logs.log.scan import scan
+from asterisk_logs.log.read import scan
 from asterisk_logs.log.writer import LogWriter
 from asterisk_logs.scenarios import hold
-from recorder.record import record_sim
+from recorder.simulated import record_sim
 from tests.asterisk_logs.log_mutants import Case, crafted, mutants
 
 #: Seconds one case may take through every tool (a hang is far beyond it).

@@ -26,7 +26,7 @@ def logs(model: RobotModel, tmp_path_factory: pytest.TempPathFactory) -> dict[st
     """Paper-lift logs of both methods, and a hold log."""
     from asterisk_logs.controllers import make_controller  # noqa: PLC0415
     from asterisk_logs.scenarios import Scenario, prepare  # noqa: PLC0415
-    from recorder.record import record_sim  # noqa: PLC0415
+    from recorder.simulated import record_sim  # noqa: PLC0415
 
     folder = tmp_path_factory.mktemp("paper-cli")
     out = {}

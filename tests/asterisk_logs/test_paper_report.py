@@ -184,7 +184,7 @@ def test_every_row_has_a_verdict_and_a_stated_tolerance(report: PaperReport) -> 
 def logged(model: RobotModel, tmp_path_factory: pytest.TempPathFactory) -> dict[str, PaperTrace]:
     from asterisk_logs.controllers import make_controller  # noqa: PLC0415
     from asterisk_logs.scenarios import prepare  # noqa: PLC0415
-    from recorder.record import record_sim  # noqa: PLC0415
+    from recorder.simulated import record_sim  # noqa: PLC0415
 
     out = {}
     folder = tmp_path_factory.mktemp("paper")

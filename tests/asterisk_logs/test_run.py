@@ -42,6 +42,11 @@ def test_the_json_round_trip_is_exact_and_the_hash_stable() -> None:
         ({"rungs": 2}, "--rungs 2 with --scenario paper-lift"),
         ({"rung_spacing_m": 0.05}, "rung spacing"),
         ({"duration_s": -1.0}, "--duration"),
+        ({"duration_s": float("inf")}, "--duration"),
+        ({"duration_s": "long"}, "give a number for duration_s"),
+        ({"seed": 0}, "give a whole seed >= 1"),
+        ({"seed": 1.5}, "give a whole number for seed"),
+        ({"scenario": "climb", "rungs": 0}, "give a whole rungs >= 1"),
         ({"backend": "dynamixel", "seed": 3}, "a seed perturbs the simulated world"),
         ({"gait_overrides": {"swing_speed": "1"}}, "apply to --scenario climb only"),
     ],
@@ -79,3 +84,37 @@ def test_an_older_log_gives_its_description_from_its_records() -> None:
         "ideal",
     )
     assert spec.rung_spacing_m == 0.3
+    assert spec.overrides == ()  # recorded with the defaults
+
+
+def test_equal_runs_hash_equal_whatever_the_numbers_form() -> None:
+    assert RunSpec(scenario="hold", duration_s=5).content_hash() == (
+        RunSpec(scenario="hold", duration_s=5.0).content_hash()
+    )
+    climb = RunSpec(scenario="climb", rungs="3", seed=2.0)  # type: ignore[arg-type]
+    assert (climb.rungs, climb.seed) == (3, 2)
+    assert climb.content_hash() == RunSpec(scenario="climb", rungs=3, seed=2).content_hash()
+
+
+def test_an_older_log_gives_its_overrides_and_refuses_an_unknown_scenario(tmp_path: Path) -> None:
+    log = open_log(
+        record(
+            RunSpec.from_settings(["K1z=0.2"], scenario="hold", duration_s=0.2),
+            tmp_path / "run.mcap",
+        ).path
+    )
+    older = {k: v for k, v in log.metadata.items() if k != RUN_SPEC_RECORD}
+    assert RunSpec.from_log(older).overrides == (("K1z", "0.2"),)
+    with pytest.raises(ParameterError, match="unknown scenario"):
+        RunSpec.from_log({**older, "run": {**older["run"], "scenario": "fly"}})
+
+
+def test_a_replayed_log_does_not_carry_its_sources_description(tmp_path: Path) -> None:
+    from asterisk_logs.cli import main  # noqa: PLC0415
+
+    source = record(RunSpec(scenario="hold", duration_s=0.2), tmp_path / "run.mcap").path
+    assert RUN_SPEC_RECORD in open_log(source).metadata
+    out = tmp_path / "replayed.mcap"
+    assert main(["replay", str(source), "--set", "K1z=0.3", "--out", str(out)]) == 0
+    meta = open_log(out).metadata
+    assert RUN_SPEC_RECORD not in meta and meta["replay"]["source_sha256"]

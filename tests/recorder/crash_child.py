@@ -17,7 +17,7 @@ from asterisk_logs.controllers import make_controller
 from asterisk_logs.geometry import default_model
 from asterisk_logs.loop import TickEvent
 from asterisk_logs.scenarios import hold
-from recorder.record import record_sim
+from recorder.simulated import record_sim
 
 
 def main() -> None:

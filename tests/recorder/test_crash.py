@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 
 from asterisk_logs.cli import main
 from asterisk_logs.log.load import LogDamageWarning, LogFormatError, open_log
-from asterisk_logs.log.scan import scan
+from asterisk_logs.log.read import scan
 from asterisk_logs.log.writer import LogWriteError, check_flush_interval
 from recorder.record import RecordResult
 

@@ -9,7 +9,8 @@ import pytest
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.geometry import default_model
 from asterisk_logs.scenarios import Scenario, paper_lift
-from recorder.record import RecordResult, record_sim
+from recorder.record import RecordResult
+from recorder.simulated import record_sim
 
 
 @pytest.fixture(scope="session")

@@ -17,7 +17,8 @@ from asterisk_logs.log.load import open_log
 from asterisk_logs.log.model import recorded_model
 from asterisk_logs.log.scan import LogFormatError
 from asterisk_logs.scenarios import prepare
-from recorder.record import RecordResult, record_sim
+from recorder.record import RecordResult
+from recorder.simulated import record_sim
 from replay.replay import ReplayError, load_inputs, replay
 from replay.resim import resimulate
 

@@ -16,7 +16,7 @@ def short_lift(tmp_path_factory: pytest.TempPathFactory) -> RecordResult:
     from asterisk_logs.controllers import make_controller  # noqa: PLC0415
     from asterisk_logs.geometry import default_model  # noqa: PLC0415
     from asterisk_logs.scenarios import Scenario, paper_lift  # noqa: PLC0415
-    from recorder.record import record_sim  # noqa: PLC0415
+    from recorder.simulated import record_sim  # noqa: PLC0415
 
     full = paper_lift(0.3)
     scenario = Scenario("paper-lift", (0.0,) * 10 + full.d_move[200:230], 10, 40)
