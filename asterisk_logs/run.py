@@ -25,6 +25,7 @@ from typing import Any
 from asterisk_logs.controllers.base import Controller, parse_overrides
 from asterisk_logs.controllers.registry import REGISTRY
 from asterisk_logs.errors import ParameterError
+from asterisk_logs.gait.params import GaitParams
 from asterisk_logs.geometry import RobotModel, default_model, load_model
 from asterisk_logs.scenarios import SCENARIOS, Scenario, prepare
 
@@ -53,8 +54,6 @@ Pairs = tuple[tuple[str, str], ...]
 
 def gait_parameter_names() -> frozenset[str]:
     """The names of the climbing gait's parameters (an override by one goes to the gait)."""
-    from asterisk_logs.gait.climb import GaitParams  # noqa: PLC0415 (the gait imports controllers)
-
     return frozenset(str(d["name"]) for d in GaitParams().describe())
 
 

@@ -18,7 +18,9 @@ from dataclasses import dataclass
 
 from asterisk_logs.backend import CONTROL_PERIOD_NS
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.errors import ParameterError
+from asterisk_logs.gait.climb import PHASES, ClimbGait, GaitParams
 from asterisk_logs.lift import (
     LIFT_STEP_M,
     SETTLE_SAMPLES,
@@ -130,8 +132,6 @@ CLIMB_TICKS_PER_RUNG = 7000
 
 def climb(rungs: int, duration_s: float | None = None) -> Scenario:
     """The climbing gait's budget of ticks for ``rungs`` lifts (``duration_s`` caps it)."""
-    from asterisk_logs.gait.climb import PHASES  # noqa: PLC0415 (gait imports controllers)
-
     if not 1 <= rungs <= 20:
         raise ParameterError(f"--rungs {rungs}", "give 1..20 rungs")
     ticks = rungs * CLIMB_TICKS_PER_RUNG
@@ -152,9 +152,6 @@ def prepare(  # noqa: PLR0917 (the CLI's arguments)
     ``controller`` (a force-distribution controller), else ``controller`` itself."""
     if name != "climb":
         return make_scenario(name, controller, rung_spacing_m, duration_s), controller
-    from asterisk_logs.controllers.footspace import FootSpaceController  # noqa: PLC0415
-    from asterisk_logs.gait.climb import ClimbGait, GaitParams  # noqa: PLC0415
-
     if not isinstance(controller, FootSpaceController):
         raise ParameterError(
             f"controller {controller.name!r} cannot run the climbing gait",

@@ -36,6 +36,7 @@ import pandas as pd
 
 from asterisk_logs.controllers import REGISTRY, NotBuiltinError, make_controller
 from asterisk_logs.controllers.base import Controller
+from asterisk_logs.controllers.registry import params_type_of, resolve
 from asterisk_logs.controllers.state import STATE_LAYOUT, STATE_SLICES
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.log import schema
@@ -135,7 +136,7 @@ def build_controller(
     logged = not reference
     ref = inputs.controller_ref if logged else str(reference)
     try:
-        probe = make_controller(ref, inputs.model, builtin_only=logged)
+        params_type = params_type_of(resolve(ref, builtin_only=logged), ref)
     except NotBuiltinError as err:
         shown = ref if len(ref) <= 120 else ref[:117] + "..."
         raise ReplayError(
@@ -149,7 +150,7 @@ def build_controller(
     overrides, gait_over = split_overrides(overrides, climb=gait_meta is not None)
     # Parameters added after the log was recorded run as the code then ran, when the log is
     # replayed through the controller that recorded it.
-    base = type(probe.params).logged_values(inputs.params, ref == inputs.controller_ref)
+    base = params_type.logged_values(inputs.params, ref == inputs.controller_ref)
     base.update(overrides)
     ctl = make_controller(ref, inputs.model, base, builtin_only=logged)
     if gait_meta is None:

@@ -22,7 +22,7 @@ from asterisk_logs.controllers.proposed import ForceDistributionController
 from asterisk_logs.errors import RegistryError
 from asterisk_logs.geometry import RobotModel
 
-__all__ = ["REGISTRY", "NotBuiltinError", "make_controller", "resolve"]
+__all__ = ["REGISTRY", "NotBuiltinError", "make_controller", "params_type_of", "resolve"]
 
 REGISTRY: dict[str, type[Any]] = {
     ForceDistributionController.name: ForceDistributionController,
@@ -112,12 +112,18 @@ def make_controller(
     ``builtin_only``: see :func:`resolve` (for a reference read from a log).
     """
     cls = resolve(reference, builtin_only=builtin_only)
-    params_type = getattr(cls, "params_type", None)
+    params = params_type_of(cls, reference)().with_overrides(overrides or {})
+    controller: Controller = cls(model, params)
+    return controller
+
+
+def params_type_of(cls: type[Any], reference: str) -> type[ControllerParams]:
+    """The parameters dataclass a controller class declares (``params_type``); a user's class
+    without one is refused with the fix."""
+    params_type = getattr(cls, "params_type", None)  # a user's class: checked, not trusted
     if not (isinstance(params_type, type) and issubclass(params_type, ControllerParams)):
         raise RegistryError(
             f"{reference} has no params_type (a ControllerParams dataclass)",
             "set params_type = YourParams on the class",
         )
-    params = params_type().with_overrides(overrides or {})
-    controller: Controller = cls(model, params)
-    return controller
+    return params_type

@@ -13,6 +13,7 @@ import pytest
 
 from asterisk_logs.cli import main
 from asterisk_logs.controllers import PreviousParams, ProposedParams, make_controller
+from asterisk_logs.controllers.state import STATE_SLICES
 from asterisk_logs.gait.climb import ClimbGait
 from asterisk_logs.geometry import default_model
 from asterisk_logs.log import schema
@@ -20,6 +21,8 @@ from asterisk_logs.log.load import open_log
 from asterisk_logs.log.writer import LogWriter
 from recorder.record import RecordResult
 from replay.replay import ReplayError, build_controller, climb_gait, load_inputs, replay
+
+F_M = STATE_SLICES["f_m"]
 
 
 def test_free_replay_of_the_unmodified_controller_is_bit_identical(lift_log: RecordResult) -> None:
@@ -110,7 +113,7 @@ def test_user_controller_from_a_file(lift_log: RecordResult, tmp_path: Path) -> 
     forced = replay(lift_log.path, reference=f"{user}:Halved", mode="forced")
     logged = replay(lift_log.path, mode="forced")
     np.testing.assert_allclose(
-        forced.values[1:, 102:108] * 2, logged.values[1:, 102:108], rtol=1e-12, atol=1e-15
+        forced.values[1:, F_M] * 2, logged.values[1:, F_M], rtol=1e-12, atol=1e-15
     )
 
 
