@@ -21,6 +21,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from asterisk_logs.analysis.forces import foot_forces
 from asterisk_logs.kinematics import kinematics
 from asterisk_logs.log.encode import ERROR, INFO, WARN
 from asterisk_logs.log.load import Log
@@ -185,10 +186,7 @@ def send_forces(data: RunData) -> None:
         goal = cmds[[f"position/{n}" for n in names]].to_numpy().reshape(-1, 6, 3)
         servo = ServoModel(model.stall_torque_nm)
         tau = np.clip(servo.kp * (goal[:-1] - q[1:]), -servo.stall_torque_nm, servo.stall_torque_nm)
-        jac_t = np.swapaxes(kinematics(model).jacobian(q[1:]), -1, -2)
-        ok = np.abs(np.linalg.det(jac_t)) > 1e-5  # far enough from a stretched leg [m^3]
-        safe = np.where(ok[..., None, None], jac_t, np.eye(3))
-        f = -np.linalg.solve(safe, tau[..., None])[..., 0]
+        f, ok = foot_forces(model, q[1:], tau)
         est[1:] = np.where(ok[..., None], f, np.nan)
     _, rot = data.state_pose
     force = contact[[f"force_{a}/leg{i}" for i in range(6) for a in "xyz"]].to_numpy()

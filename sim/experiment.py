@@ -14,11 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from asterisk_logs.analysis.forces import foot_forces
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.errors import AsteriskError
 from asterisk_logs.geometry import N_LEGS, UPPER_LEGS, RobotModel
-from asterisk_logs.kinematics import BoolArray, FloatArray, IntArray, kinematics
+from asterisk_logs.kinematics import BoolArray, FloatArray, IntArray
 from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
 from asterisk_logs.phases import GaitPhase
 from asterisk_logs.scenarios import Scenario
@@ -41,8 +42,6 @@ __all__ = [
 
 #: Time the robot hangs with the servos holding the start posture before a run [s].
 SETTLE_S = 1.0
-#: Smallest singular value of a leg Jacobian [m/rad] below which the force proxy is not scored.
-SINGULAR_M = 0.02
 
 
 @dataclass
@@ -304,11 +303,10 @@ def force_proxy(
     servo's torque law (ideal: kp·(q_goal - q) saturated at the stall torque; realistic: dead
     band and punch on the encoder counts) through the leg Jacobian, f = -J^-T τ, against the
     true force (body frame), over the ticks the hook touches a rung and the leg is not within
-    ``SINGULAR_M`` of a singular posture (J^-T amplifies errors there; the count is reported):
-    RMS error [N] and R² per leg. ``ez_r2``: R² of the paper's scalar signal, the foot error e_z,
-    as a linear predictor of the true vertical force.
+    :data:`~asterisk_logs.analysis.forces.SINGULAR_M` of a singular posture (J^-T amplifies
+    errors there; the count is reported): RMS error [N] and R² per leg. ``ez_r2``: R² of the
+    paper's scalar signal, the foot error e_z, as a linear predictor of the true vertical force.
     """
-    k = kinematics(model)
     events = log.events
     n = min(len(events), len(truths))
     if n < 3:
@@ -319,12 +317,7 @@ def force_proxy(
         tau = servo.torque(goal, q)
     else:
         tau = np.clip(servo.kp * (goal - q), -servo.stall_torque_nm, servo.stall_torque_nm)
-    jac = k.jacobian(q)  # (t, 6, 3, 3)
-    sigma_min = np.linalg.svd(jac, compute_uv=False)[..., -1]
-    regular = sigma_min > SINGULAR_M
-    jac_t = np.swapaxes(jac, -1, -2)
-    safe = np.where(regular[..., None, None], jac_t, np.eye(3))
-    f_est = -np.linalg.solve(safe, tau[..., None])[..., 0]
+    f_est, regular = foot_forces(model, q, tau)
     rot = np.array([_quat_to_mat(t.body_quat) for t in truths[1:n]])
     f_true = np.einsum("tji,tlj->tli", rot, np.array([t.foot_force for t in truths[1:n]]))
     touching = np.array([t.hook_rung >= 0 for t in truths[1:n]])

@@ -10,11 +10,25 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from asterisk_logs.errors import AsteriskError
-from asterisk_logs.kinematics import FloatArray, side_angle_deg
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.kinematics import FloatArray, kinematics, side_angle_deg
 
-__all__ = ["PAPER_F1_DEG", "PAPER_F2_DEG", "LadderForces", "horizontal_forces", "ladder_forces"]
+__all__ = [
+    "PAPER_F1_DEG",
+    "PAPER_F2_DEG",
+    "SINGULAR_M",
+    "LadderForces",
+    "foot_forces",
+    "horizontal_forces",
+    "ladder_forces",
+]
+
+#: Smallest singular value [m] of a leg's Jacobian for a force estimate: nearer a singular
+#: posture (a stretched leg) J^-T amplifies the torque's errors.
+SINGULAR_M = 0.02
 
 #: Paper III-D.1 for l = 300 mm, d = 100 mm, α from 0.9 to 0.1 [deg].
 PAPER_F1_DEG = (20.3, 73.3)
@@ -67,3 +81,18 @@ def ladder_forces(
         f_x2=np.full_like(a, f_x2),
         f_z2=(1.0 - a) * weight_n,
     )
+
+
+def foot_forces(
+    model: RobotModel, q: FloatArray, tau: FloatArray
+) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+    """Foot forces f = -J^-T tau [N] (T, 6, 3) from joint angles ``q`` and servo torques
+    ``tau`` (T, 6, 3) [rad, N·m], and per tick and leg (T, 6) whether the leg is at least
+    :data:`SINGULAR_M` from a singular posture (where it is not, f is not to be trusted)."""
+    jac = kinematics(model).jacobian(q)  # (T, 6, 3, 3)
+    sigma_min = np.linalg.svd(jac, compute_uv=False)[..., -1]
+    regular = sigma_min > SINGULAR_M
+    jac_t = np.swapaxes(jac, -1, -2)
+    safe = np.where(regular[..., None, None], jac_t, np.eye(3))
+    f = np.asarray(-np.linalg.solve(safe, tau[..., None])[..., 0], dtype=np.float64)
+    return f, regular
