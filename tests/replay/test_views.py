@@ -148,8 +148,9 @@ def test_each_view_of_the_table_is_in_the_blueprint_and_events_keep_their_level(
 ) -> None:
     from replay.views import LEVELS, VIEWS, blueprint, build_recording  # noqa: PLC0415
 
-    log = open_log(lift_log.path)
-    rec, bp = build_recording([lift_log.path], [log])
+    path = _with_events(lift_log.path, tmp_path / "warned.mcap")
+    log = open_log(path)
+    rec, bp = build_recording([path], [log])
 
     def shown(node: Any) -> list[tuple[str, str]]:
         if hasattr(node, "origin"):  # a view
@@ -162,7 +163,35 @@ def test_each_view_of_the_table_is_in_the_blueprint_and_events_keep_their_level(
     levels: list[str] = []
     for chunk in rr.chunk.RrdReader(str(rrd)).stream():
         batch = chunk.to_record_batch()
-        if chunk.entity_path == "/events/lift" and "TextLog:level" in batch.schema.names:
+        if chunk.entity_path == "/events/warned" and "TextLog:level" in batch.schema.names:
             levels += [v[0] for v in batch.column("TextLog:level").to_pylist()]
     recorded = [LEVELS[int(v)] for v in log.frame("/events")["level"]]
-    assert levels == recorded and "INFO" in levels
+    assert levels == recorded and {"INFO", "WARN", "ERROR"} <= set(levels)
+
+
+def _with_events(src: Path, out: Path) -> Path:
+    """A copy of the log ``src`` with a WARN and an ERROR event added at its first tick."""
+    from asterisk_logs.log.encode import ERROR, WARN, event_payload  # noqa: PLC0415
+    from asterisk_logs.log.writer import LogWriter  # noqa: PLC0415
+
+    log = open_log(src)
+    channels = log.channels()
+    messages = [
+        (t, topic.channel.topic, p)
+        for topic in channels
+        for t, p in zip(topic.times, log.payloads(topic), strict=True)
+    ]
+    t0 = min(t for t, _, _ in messages)
+    messages += [
+        (t0, "/events", event_payload(t0, WARN, "a warning")),
+        (t0, "/events", event_payload(t0, ERROR, "an error")),
+    ]
+    with LogWriter(out, topics=()) as writer:
+        writer.copy_channels(channels)
+        for name, meta in log.metadata.items():
+            writer.add_metadata(name, meta)
+        for a in log.attachments:
+            writer.add_attachment(a.name, a.media_type, bytes(a.data), a.log_time)
+        for t, topic, payload in sorted(messages, key=lambda m: m[0]):
+            writer.write(topic, t, payload)
+    return out
