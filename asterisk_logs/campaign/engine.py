@@ -229,7 +229,9 @@ def _run_jobs(  # noqa: PLR0917 (the campaign's state, passed once)
     runs_dir = str((out / RUNS_FOLDER).resolve())
     by_key: dict[str, Job] = {}
     futures = []
-    for job in todo:
+    # Longest first, so that no long run is left alone at the end while the other workers
+    # idle (Dask starts what was submitted first).
+    for job in sorted(todo, key=_expected_s, reverse=True):
         # A key of its own: an existing cluster may remember an earlier try's.
         key = f"asterisk-{job.kind}-{job.run_id}-{uuid.uuid4().hex[:8]}"
         futures.append(
@@ -252,6 +254,22 @@ def _run_jobs(  # noqa: PLR0917 (the campaign's state, passed once)
             failed += row["status"] != "done"
             tell.finished(row)
     return ran, failed
+
+
+#: Rough simulated length of a run of each scenario without --duration [s] (a climb: per rung).
+_SCENARIO_S = {"hold": 5.0, "paper-lift": 10.6, "climb": 12.0}
+
+
+def _expected_s(job: Job) -> float:
+    """A rough length of a job, to submit the long ones first (a replay: its log's size)."""
+    params = dict(job.params)
+    if job.kind == "replay":
+        return float(Path(str(params["log_source"])).stat().st_size) * 1e-6
+    if params.get("duration_s") is not None:
+        return float(params["duration_s"])
+    rungs = params.get("rungs") or 3
+    scale = float(rungs) if params.get("scenario") == "climb" else 1.0
+    return _SCENARIO_S.get(str(params.get("scenario")), 10.0) * scale
 
 
 def _row_of(future: Any, job: Job) -> Row:
