@@ -28,6 +28,7 @@ from asterisk_logs.campaign.catalogue import (
     CATALOGUE,
     ENVIRONMENT,
     SPEC,
+    environment,
     read_catalogue,
     write_catalogue,
     write_environment,
@@ -203,7 +204,10 @@ def run_campaign(
         client = stack.enter_context(_client(workers, scheduler, processes)) if todo else None
         prepare_folder(spec, out, force)
         if todo or not (out / ENVIRONMENT).is_file():  # where the new runs run
-            write_environment(out, {"scheduler": scheduler or "local", "workers": workers})
+            extra: dict[str, Any] = {"scheduler": scheduler or "local", "workers": workers}
+            if client is not None:  # each worker's own (on a cluster: other machines)
+                extra["worker_environments"] = client.run(environment)
+            write_environment(out, extra)
         stack.callback(tell.close)
         tell.start(len(todo), skipped, None if client is None else _dashboard(client))
         if client is not None:

@@ -87,6 +87,8 @@ def test_campaign_logs_equal_the_same_runs_one_by_one(lift: Any, tmp_path: Path)
     assert frame.loc[frame["controller"] == "previous", "K1z"].isna().all()
     stored = json.loads((lift.folder / "environment.json").read_text())
     assert stored["packages"]["distributed"] and stored["cpus"] == os.cpu_count()
+    workers = stored["worker_environments"]
+    assert len(workers) == 2 and all(w["packages"]["asterisk-logs"] for w in workers.values())
     assert (
         CampaignSpec.from_toml(lift.folder / "spec.toml").jobs()
         == CampaignSpec.from_dict(LIFT).jobs()
