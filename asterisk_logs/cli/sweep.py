@@ -248,6 +248,13 @@ def run(args: argparse.Namespace) -> int:
         )
         if spec.mode == "replay":
             print("\n".join(regression_lines(frame)))
+    points = len(spec.points()) * (len(spec.log_files()) if spec.mode == "replay" else 1)
+    if len(frame) < points:
+        print(
+            f"note: {points} combinations are {len(frame)} runs: a parameter that only some "
+            "controllers have varies only their runs, and a run given twice runs once",
+            file=sys.stderr,
+        )
     for _, row in failed.iterrows():
         print(f"failed: run {row['run_id']}: {row['error']}", file=sys.stderr)
     if args.check and len(divergences(frame)):

@@ -202,7 +202,9 @@ def _start(args: list[str]) -> subprocess.Popen[bytes]:
     )
 
 
-def test_sweep_runs_on_an_existing_scheduler(tmp_path: Path) -> None:
+def test_sweep_runs_on_an_existing_scheduler(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     file = tmp_path / "scheduler.json"
     procs = [
         _start(
@@ -229,9 +231,11 @@ def test_sweep_runs_on_an_existing_scheduler(tmp_path: Path) -> None:
         )
         out = tmp_path / "camp"
         argv = ["sweep", "--scenario", "hold", "--duration", "0.2", "--grid", "K1z=0.05,0.1"]
+        argv += ["--grid", "controller=proposed,previous"]
         assert main([*argv, "--scheduler", address, "--out", str(out)]) == 0
+        assert "note: 4 combinations are 3 runs" in capsys.readouterr().err
         frame = runs(out)
-        assert list(frame["status"]) == ["done", "done"]
+        assert list(frame["status"]) == ["done"] * 3
         assert all((out / p).is_file() for p in frame["log"])
     finally:
         for p in procs:
