@@ -28,7 +28,13 @@ def stop_on_signals(
 
     ``finish(reason)`` finishes the log from a watchdog thread when the run has not stopped
     ``stall_s`` after the signal (a stalled controller); the process then exits.
+
+    Python installs signal handlers in the main thread only: a run in another thread (a Dask
+    worker's task) gets an observer that never stops it, and whoever runs the thread ends it.
     """
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda event: None
+        return
     received: list[str] = []
     running = threading.Event()
     running.set()

@@ -14,13 +14,11 @@ the first divergent tick, the largest |Δ| per signal (``asterisk replay --json`
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import socket
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -91,33 +89,6 @@ def log_metrics(path: str | Path) -> Row:
     return row
 
 
-def _signals_in_main_thread_only() -> None:
-    """Let the recorder run in a worker's task thread.
-
-    The recorder stops a run cleanly on SIGINT/SIGTERM by installing signal handlers, which
-    Python allows in the main thread only; a Dask worker runs its tasks in a thread and stops
-    them itself. Outside the main thread the recording runs without those handlers (the
-    worker's own shutdown ends it); in the main thread nothing changes. Installed once per
-    process, and the same for every thread, so concurrent tasks cannot race on it.
-    """
-    import recorder.record as record_module  # noqa: PLC0415
-
-    original = record_module.stop_on_signals  # type: ignore[attr-defined]
-    if getattr(original, "main_thread_only", False):
-        return
-
-    @contextlib.contextmanager
-    def stop_on_signals(*args: Any, **kwargs: Any) -> Iterator[Callable[[Any], str | None]]:
-        if threading.current_thread() is threading.main_thread():
-            with original(*args, **kwargs) as observer:
-                yield observer
-        else:
-            yield lambda event: None
-
-    stop_on_signals.main_thread_only = True  # type: ignore[attr-defined]
-    record_module.stop_on_signals = stop_on_signals  # type: ignore[attr-defined]
-
-
 def run_recording(payload: str, run_id: str, runs_dir: str) -> Row:
     """Record the run a RunSpec's JSON describes into ``runs_dir/<run_id>.mcap``; its row."""
     t0 = time.perf_counter()
@@ -126,7 +97,6 @@ def run_recording(payload: str, run_id: str, runs_dir: str) -> Row:
         from asterisk_logs.run import RunSpec  # noqa: PLC0415
         from recorder.backends import record  # noqa: PLC0415
 
-        _signals_in_main_thread_only()
         spec = RunSpec.from_json(payload)
         part.unlink(missing_ok=True)
         result = record(spec, part)
