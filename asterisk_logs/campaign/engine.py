@@ -34,7 +34,7 @@ from asterisk_logs.campaign.catalogue import (
     write_environment,
 )
 from asterisk_logs.campaign.errors import CampaignError
-from asterisk_logs.campaign.jobs import Job
+from asterisk_logs.campaign.jobs import Job, expand
 from asterisk_logs.campaign.spec import CampaignSpec
 from asterisk_logs.campaign.tasks import RUNS_FOLDER, TASKS, first_line
 
@@ -192,7 +192,7 @@ def run_campaign(
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers {workers}", "give 1 or more workers")
     out = Path(folder)
-    jobs = spec.jobs()  # every run validated before anything is written
+    jobs = expand(spec)  # every run validated before anything is written
     check_folder(spec, out, force)
     rows = _done_rows(out) if out.is_dir() else {}
     todo = [j for j in jobs if not _is_done(rows.get(j.run_id, {}), out)]

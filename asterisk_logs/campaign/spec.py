@@ -23,9 +23,9 @@ method's, not the previous one's) varies the runs of those; the others run once 
 parameters. Axis names: those of :data:`AXES` (``controller``, ``scenario``, ``l`` [mm], ``seed``,
 ``realistic``, ``servo``, ``rungs``, ``duration`` [s], ``geometry``); any other name is a
 controller parameter or, in a climb, a gait parameter. A replay campaign takes ``controller``
-and parameters only. :meth:`CampaignSpec.jobs` expands the spec into one :class:`Job` per run
-and validates every one of them (a :class:`~asterisk_logs.run.RunSpec` each, built once)
-before anything runs.
+and parameters only. :func:`asterisk_logs.campaign.jobs.expand` expands the spec into one
+:class:`~asterisk_logs.campaign.jobs.Job` per run and validates every one of them (a
+:class:`~asterisk_logs.run.RunSpec` each, built once) before anything runs.
 """
 
 from __future__ import annotations
@@ -37,12 +37,9 @@ import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from asterisk_logs.campaign.errors import CampaignError
-
-if TYPE_CHECKING:
-    from asterisk_logs.campaign.jobs import Job
 
 __all__ = ["AXES", "MODES", "REPLAY_MODES", "CampaignSpec", "grid_from_items", "parse_grid_item"]
 
@@ -281,14 +278,6 @@ class CampaignSpec:
                 out.append(base | dict(zip(names, combo, strict=True)))
         out += [base | dict(r) for r in self.runs]
         return out
-
-    def jobs(self) -> list[Job]:
-        """One :class:`~asterisk_logs.campaign.jobs.Job` per run, every one validated (a bad
-        name or value raises :class:`CampaignError` naming the run); a run given twice runs
-        once."""
-        from asterisk_logs.campaign.jobs import expand  # noqa: PLC0415 (jobs imports this)
-
-        return expand(self)
 
     def path(self, text: str) -> Path:
         """A path of the spec, taken from its folder when relative."""

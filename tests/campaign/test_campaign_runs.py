@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 
 from asterisk_logs.campaign import CampaignSpec, Progress, run_campaign, runs
+from asterisk_logs.campaign.jobs import expand
 from asterisk_logs.cli import main
 from asterisk_logs.log.load import open_log
 from asterisk_logs.run import RunSpec
@@ -89,9 +90,8 @@ def test_campaign_logs_equal_the_same_runs_one_by_one(lift: Any, tmp_path: Path)
     assert stored["packages"]["distributed"] and stored["cpus"] == os.cpu_count()
     workers = stored["worker_environments"]
     assert len(workers) == 2 and all(w["packages"]["asterisk-logs"] for w in workers.values())
-    assert (
-        CampaignSpec.from_toml(lift.folder / "spec.toml").jobs()
-        == CampaignSpec.from_dict(LIFT).jobs()
+    assert expand(CampaignSpec.from_toml(lift.folder / "spec.toml")) == expand(
+        CampaignSpec.from_dict(LIFT)
     )
 
 

@@ -12,6 +12,7 @@ from asterisk_logs.campaign import CampaignError, CampaignSpec, runs
 from asterisk_logs.campaign import jobs as jobs_module
 from asterisk_logs.campaign.catalogue import CATALOGUE, query, write_catalogue
 from asterisk_logs.campaign.compare import plot_metric
+from asterisk_logs.campaign.jobs import expand
 from asterisk_logs.run import RunSpec
 
 GRID = textwrap.dedent("""
@@ -36,7 +37,7 @@ def _spec(tmp_path: Path, text: str = GRID) -> CampaignSpec:
 
 
 def test_grid_and_list_expand_into_validated_runspecs(tmp_path: Path) -> None:
-    jobs = _spec(tmp_path).jobs()
+    jobs = expand(_spec(tmp_path))
     specs = [RunSpec.from_json(j.payload) for j in jobs]
     # proposed: 2 K1z x 2 l; previous has no K1z: 2 l only; then the listed hold run.
     assert len(jobs) == 4 + 2 + 1
@@ -56,29 +57,29 @@ def test_grid_and_list_expand_into_validated_runspecs(tmp_path: Path) -> None:
 def test_run_id_is_the_content_hash_with_the_version(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    first = [j.run_id for j in _spec(tmp_path).jobs()]
-    assert first == [j.run_id for j in _spec(tmp_path).jobs()]
+    first = [j.run_id for j in expand(_spec(tmp_path))]
+    assert first == [j.run_id for j in expand(_spec(tmp_path))]
     # The same values written otherwise are the same runs.
     same = GRID.replace("[0.05, 0.1]", '["0.050", "0.10"]').replace("0.5\n", "0.50\n")
-    assert [j.run_id for j in _spec(tmp_path, same).jobs()] == first
+    assert [j.run_id for j in expand(_spec(tmp_path, same))] == first
     monkeypatch.setattr(jobs_module, "__version__", "99.0")
-    assert not set(first) & {j.run_id for j in _spec(tmp_path).jobs()}
+    assert not set(first) & {j.run_id for j in expand(_spec(tmp_path))}
 
 
 def test_an_edited_controller_file_is_a_new_run(tmp_path: Path) -> None:
     ctl = tmp_path / "mine.py"
     ctl.write_text("from asterisk_logs.controllers import ForceDistributionController as Mine\n")
     text = '[base]\nscenario = "hold"\nduration = 0.2\ncontroller = "mine.py:Mine"\n'
-    before = _spec(tmp_path, text).jobs()
+    before = expand(_spec(tmp_path, text))
     assert RunSpec.from_json(before[0].payload).controller == f"{ctl.resolve()}:Mine"
     ctl.write_text(ctl.read_text() + "# changed\n")
-    assert _spec(tmp_path, text).jobs()[0].run_id != before[0].run_id
+    assert expand(_spec(tmp_path, text))[0].run_id != before[0].run_id
 
 
 def test_stored_spec_reads_back_as_the_same_campaign(tmp_path: Path) -> None:
     spec = _spec(tmp_path)
     again = CampaignSpec.from_dict(__import__("tomllib").loads(spec.to_toml()))
-    assert [j.run_id for j in again.jobs()] == [j.run_id for j in spec.jobs()]
+    assert [j.run_id for j in expand(again)] == [j.run_id for j in expand(spec)]
 
 
 @pytest.mark.parametrize(
@@ -100,7 +101,7 @@ def test_stored_spec_reads_back_as_the_same_campaign(tmp_path: Path) -> None:
 )
 def test_bad_spec_is_refused_naming_the_problem(tmp_path: Path, text: str, says: str) -> None:
     with pytest.raises(CampaignError) as err:
-        _spec(tmp_path, text).jobs()
+        expand(_spec(tmp_path, text))
     assert says in str(err.value)
 
 
