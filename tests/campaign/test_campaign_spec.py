@@ -142,14 +142,17 @@ def test_plot_writes_a_png_and_refuses_unknown_columns(tmp_path: Path) -> None:
         plot_metric(frame, "E_max", "K1z", None, tmp_path / "n.png")
 
 
-def test_the_documented_robustness_campaign_is_the_scripts_climbs() -> None:
+def test_the_shipped_robustness_campaign_is_the_scripts_climbs() -> None:
     import re  # noqa: PLC0415
     import tomllib  # noqa: PLC0415
 
-    page = (Path(__file__).resolve().parents[2] / "docs" / "campaigns.md").read_text()
+    root = Path(__file__).resolve().parents[2]
+    page = (root / "docs" / "campaigns.md").read_text()
     section = page.split("### The robustness benchmark as a campaign", 1)[1]
     text = re.findall(r"```toml\n(.*?)```", section, flags=re.S)[0]
-    spec = CampaignSpec.from_dict(tomllib.loads(text))
+    shipped = (root / "campaigns" / "robustness.toml").read_text()
+    assert shipped.split("\n", 1)[1] == text  # the page shows the file as it is
+    spec = CampaignSpec.from_toml(root / "campaigns" / "robustness.toml")
     points = spec.points()
     # benchmarks/robustness.py: 22 spacings x 2 controllers x 2 servo laws, then 20 seeds
     # per controller at 300 mm with realistic servos.
