@@ -55,7 +55,15 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "show one or more logs in the Rerun viewer (overlaid, one run per file)",
         "asterisk view run.mcap replayed.mcap --save both.rrd",
     )
-    p.add_argument("logs", nargs="+", help="MCAP logs")
+    p.add_argument(
+        "logs", nargs="+", help="MCAP logs, or campaign folders (asterisk sweep --out DIR)"
+    )
+    p.add_argument(
+        "--where",
+        metavar="EXPR",
+        help="of a campaign folder, the runs where EXPR holds (as asterisk runs --where), "
+        "e.g. \"controller == 'previous' and l >= 320\"; default: every run done",
+    )
     p.add_argument(
         "--save",
         metavar="FILE.rrd",
@@ -265,12 +273,40 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ParameterError("--web-port and --grpc-port are the same", "give two ports")
 
 
+def _expand_campaigns(paths: list[str], where: str | None) -> list[str]:
+    """The logs to show: each campaign folder replaced by its done runs' logs (those where
+    ``where`` holds); ParameterError if ``where`` is given without a folder or selects none."""
+    from asterisk_logs.campaign import runs  # noqa: PLC0415
+    from asterisk_logs.campaign.catalogue import CATALOGUE  # noqa: PLC0415
+
+    out: list[str] = []
+    folders = [p for p in paths if (Path(p) / CATALOGUE).is_file()]
+    if where is not None and not folders:
+        raise ParameterError(
+            "--where without a campaign folder", f"give a folder that holds {CATALOGUE}"
+        )
+    for p in paths:
+        if p not in folders:
+            out.append(p)
+            continue
+        rows = runs(p, where)
+        done = rows[(rows["status"] == "done") & rows["log"].notna()]
+        if done.empty:
+            raise ParameterError(
+                f"{p}: no run done{'' if where is None else f' where {where}'}",
+                "see the campaign's runs with asterisk runs DIR",
+            )
+        out += [str(Path(p) / str(log)) for log in done["log"]]
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk view``."""
     from asterisk_logs.log.load import open_log  # noqa: PLC0415
     from replay.views import build_recording  # noqa: PLC0415
 
     _check_args(args)
+    args.logs = _expand_campaigns(args.logs, args.where)
     logs = [open_log(p, strict=True) for p in args.logs]
     for path, log in zip(args.logs, logs, strict=True):
         if "/controller/state" not in log.topics or "/joint_states" not in log.topics:

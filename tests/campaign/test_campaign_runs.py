@@ -309,3 +309,19 @@ def test_runs_prints_queries_and_plots(
     assert main([*argv, "--out", str(png)]) == 0
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert main([*argv, "--out", str(png)]) == 2  # refuses to overwrite
+
+
+def test_view_shows_the_runs_of_a_campaign_a_query_selects(lift: Any, tmp_path: Path) -> None:
+    from asterisk_logs.cli.view import _expand_campaigns  # noqa: PLC0415
+
+    folder = str(lift.folder)
+    chosen = _expand_campaigns([folder], "controller == 'proposed' and K1z == 0.05")
+    assert len(chosen) == 1 and Path(chosen[0]).is_file()
+    assert len(_expand_campaigns([folder], None)) == 3
+    out = tmp_path / "picked.rrd"
+    where = "controller == 'proposed'"
+    assert main(["view", folder, "--where", where, "--save", str(out)]) == 0
+    assert out.stat().st_size > 0
+    assert main(["view", folder, "--where", "K1z == 9", "--save", str(tmp_path / "n.rrd")]) == 2
+    log = str(Path(chosen[0]))
+    assert main(["view", log, "--where", where, "--save", str(tmp_path / "w.rrd")]) == 2
