@@ -38,6 +38,11 @@ ROOT = Path(__file__).resolve().parents[1]
             ["--minutes", "0.05", "--ros2-ticks", "20"],
             {"write_ratio", "load_ratio_vs_mcap_ros2", "load_ratio_vs_rosbags", "bytes_per_minute"},
         ),
+        (
+            "campaign.py",
+            ["--lifts", "2", "--climbs", "1", "--rows", "1000"],
+            {"speedup", "overhead", "query_s", "one_by_one_s", "campaign_s"},
+        ),
     ],
 )
 def test_benchmark_runs(script: str, args: list[str], keys: set[str]) -> None:
