@@ -10,10 +10,17 @@ from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.log import schema
 from asterisk_logs.loop import RunOutcome, TickEvent
+from asterisk_logs.phases import GaitPhase
 from asterisk_logs.scenarios import Scenario
 from recorder.record import BaseRecording, RecordOptions, RecordResult, record_run
 from sim.backend import SimBackend
-from sim.experiment import SETTLE_S, FallDetector, settle_hanging
+from sim.experiment import (
+    SETTLE_S,
+    FallDetector,
+    hooks_seated_right,
+    lift_hook_check,
+    settle_hanging,
+)
 from sim.mjcf import scene_for
 from sim.perturb import Perturbation
 from sim.servo import ServoModel
@@ -42,6 +49,9 @@ class SimRecording(BaseRecording):
         self.backend = self.sim = SimBackend(scene_for(model, servo, scenario.rungs, perturbation))
         self.fall = FallDetector(self.sim, settle_hanging(self.sim, SETTLE_S))
         self.truth = lambda: self.fall.last_truth
+        #: A climb's hooks at each lift's start after the legs moved (simulator truth).
+        self.hook_checks: list[dict[str, Any]] = []
+        self._phase: int | None = None
 
     def metadata(self) -> dict[str, dict[str, str]]:
         """The ``sim`` record."""
@@ -56,8 +66,17 @@ class SimRecording(BaseRecording):
         return [("model.mjcf.xml", "application/xml", self.sim.mjcf.encode())]
 
     def before_log(self, event: TickEvent) -> str | None:
-        """The tick's ground truth, then the fall check (the falling tick is logged too)."""
-        return self.fall(event)
+        """The tick's ground truth, then the fall check (the falling tick is logged too); at
+        a climb's lift start after the legs moved, where its hooks are."""
+        stop = self.fall(event)
+        phase = None if event.state is None else event.state.phase
+        truth = self.fall.last_truth
+        lifting = phase == GaitPhase.LIFT and self._phase not in (None, GaitPhase.LIFT)
+        if lifting and truth is not None and event.tick > 0:
+            moves = len(self.hook_checks) + 1
+            self.hook_checks.append(lift_hook_check(self.sim.scene, truth, event.tick, moves))
+        self._phase = phase
+        return stop
 
     def is_fault(self, reason: str) -> bool:
         """A fall."""
@@ -78,6 +97,8 @@ class SimRecording(BaseRecording):
         if gait is not None:  # a climb: how far it got, and why it stopped
             out["rungs_climbed"] = int(gait.rungs_climbed)
             out["gait_stop"] = gait.stop_reason
+            out["hooks_seated_right"] = hooks_seated_right(self.hook_checks)
+            out["hook_checks"] = self.hook_checks
         if self.perturbation is not None:
             out["perturbation"] = self.perturbation.to_dict()
         return out

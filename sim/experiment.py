@@ -274,24 +274,38 @@ def _climb_summary(
     gait = gait_of(controller)
     if gait is None:
         return {}
-    upper = [leg in UPPER_LEGS for leg in range(N_LEGS)]
-    checks = []
-    lifts = 1  # the first lift starts from the start posture, the others after the moves
+    checks: list[dict[str, Any]] = []
     for t in range(1, min(len(states), len(truths))):
         before, now = states[t - 1].phase, states[t].phase
         if now == GaitPhase.LIFT and before != GaitPhase.LIFT:
-            expected = [scene.lower_rung + lifts + (1 if u else 0) for u in upper]
-            lifts += 1
-            found = truths[t].hook_rung.tolist()
-            inside = in_u(scene, rung_offsets(scene, truths[t])[0]).tolist()
-            checks.append({"tick": t, "expected": expected, "touching": found, "in_u": inside})
-    right = all(c["expected"] == c["touching"] and all(c["in_u"]) for c in checks)
+            checks.append(lift_hook_check(scene, truths[t], t, len(checks) + 1))
     return {
         "rungs_climbed": int(gait.rungs_climbed),
-        "hooks_seated_right": right if checks else None,
+        "hooks_seated_right": hooks_seated_right(checks),
         "hook_checks": checks,
         "gait_stop": gait.stop_reason,
     }
+
+
+def lift_hook_check(scene: Scene, truth: Truth, tick: int, moves: int) -> dict[str, Any]:
+    """At the start of a lift after ``moves`` rounds of leg transfers (1, 2, ...; the first
+    lift starts from the start posture): the rung each hook should touch, the rung it touches,
+    and whether it holds that rung in its U (:func:`in_u`)."""
+    expected = [scene.lower_rung + moves + (1 if leg in UPPER_LEGS else 0) for leg in range(N_LEGS)]
+    inside = in_u(scene, rung_offsets(scene, truth)[0]).tolist()
+    return {
+        "tick": tick,
+        "expected": expected,
+        "touching": truth.hook_rung.tolist(),
+        "in_u": inside,
+    }
+
+
+def hooks_seated_right(checks: list[dict[str, Any]]) -> bool | None:
+    """Every hook on the rung it should touch and in its U at every check; None: no check."""
+    if not checks:
+        return None
+    return all(c["expected"] == c["touching"] and all(c["in_u"]) for c in checks)
 
 
 def force_proxy(

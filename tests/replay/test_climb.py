@@ -61,6 +61,14 @@ def test_the_log_has_the_gait_phase_roles_and_events(climb_log: RecordResult) ->
     events = log.frame("/events")["msg"].tolist()
     assert any("leg 4 seated on rung +0" in m for m in events)
     assert any("body lifted, 2 rung(s) climbed" in m for m in events)
+    # The recorder's summary has the climb criterion too: the hooks at the lift after the moves.
+    summary = climb_log.summary
+    phase = state["phase"].astype(str).tolist()
+    starts = [t for t in range(1, len(phase)) if phase[t] == "lift" and phase[t - 1] != "lift"]
+    assert [c["tick"] for c in summary["hook_checks"]] == starts and len(starts) == 1
+    check = summary["hook_checks"][0]
+    assert check["expected"] == check["touching"] == [3, 3, 2, 2, 2, 3] and all(check["in_u"])
+    assert summary["hooks_seated_right"] is True
 
 
 def test_free_replay_reproduces_the_climb_bit_for_bit(climb_log: RecordResult) -> None:
