@@ -79,8 +79,8 @@ def test_golden_log_replays_identically(name: str) -> None:
 @pytest.mark.parametrize("name", sorted(RUNS))
 def test_recording_again_writes_the_same_log(name: str, tmp_path: Path) -> None:
     out = tmp_path / name
-    result = _record(name, out)
     golden = json.loads((DATA / f"{name}.json").read_text())
+    result = _restrict(_record(name, out), golden)  # summaries may gain fields
     new, old = open_log(out), open_log(DATA / name)
     meta_new, meta_old = _content_of(new.metadata), _content_of(old.metadata)
     # Records and parameters may be added (the golden messages hold their values to the old
@@ -124,3 +124,11 @@ def test_sim_summary_is_unchanged(name: str) -> None:
         assert new == golden
     else:
         assert close(new, golden, None if name in CHAOTIC else KERNEL_TOLERANCE)
+
+
+def _restrict(value: Any, like: Any) -> Any:
+    """``value`` with only the dictionary keys ``like`` has (recursively): what a golden
+    summary holds, compared as it was; fields added since are not part of the comparison."""
+    if isinstance(value, dict) and isinstance(like, dict):
+        return {k: _restrict(value[k], like[k]) if k in value else None for k in like}
+    return value
