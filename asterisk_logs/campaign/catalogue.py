@@ -35,6 +35,7 @@ __all__ = [
     "ENVIRONMENT",
     "SPEC",
     "environment",
+    "missing",
     "query",
     "read_catalogue",
     "write_catalogue",
@@ -84,11 +85,13 @@ def _typed(frame: pd.DataFrame) -> pd.DataFrame:
                 out[name] = pd.to_numeric(col)
             except (ValueError, TypeError):
                 if kind != "string":
-                    out[name] = col.map(lambda v: None if _missing(v) else str(v)).astype(object)
+                    out[name] = col.map(lambda v: None if missing(v) else str(v)).astype(object)
     return out
 
 
-def _missing(value: Any) -> bool:
+def missing(value: Any) -> bool:
+    """Whether a catalogue cell is empty (None, NaN, pandas' NA); False for any other value,
+    lists and arrays included."""
     try:
         return bool(pd.isna(value))
     except (TypeError, ValueError):

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
+from asterisk_logs.campaign.catalogue import missing
 from asterisk_logs.campaign.errors import CampaignError
 
 __all__ = ["divergences", "plot_metric", "regression_lines", "regressions"]
@@ -85,14 +85,7 @@ def regression_lines(frame: pd.DataFrame) -> list[str]:
 
 def _overrides(row: pd.Series) -> str:
     text = row.get("overrides")
-    return "" if text is None or _na(text) else str(text)
-
-
-def _na(value: Any) -> bool:
-    try:
-        return bool(pd.isna(value))
-    except (TypeError, ValueError):
-        return False
+    return "" if text is None or missing(text) else str(text)
 
 
 def _column(frame: pd.DataFrame, name: str, what: str) -> None:

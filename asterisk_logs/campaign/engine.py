@@ -29,6 +29,7 @@ from asterisk_logs.campaign.catalogue import (
     ENVIRONMENT,
     SPEC,
     environment,
+    missing,
     read_catalogue,
     write_catalogue,
     write_environment,
@@ -157,16 +158,9 @@ def _done_rows(folder: Path) -> dict[str, Row]:
     frame = read_catalogue(folder)
     rows: dict[str, Row] = {}
     for record in frame.to_dict(orient="records"):
-        clean = {str(k): (None if _missing(v) else v) for k, v in record.items()}
+        clean = {str(k): (None if missing(v) else v) for k, v in record.items()}
         rows[str(clean["run_id"])] = clean
     return rows
-
-
-def _missing(value: Any) -> bool:
-    try:
-        return bool(pd.isna(value))
-    except (TypeError, ValueError):
-        return False
 
 
 def _is_done(row: Row, folder: Path) -> bool:
