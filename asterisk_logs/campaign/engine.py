@@ -2,22 +2,21 @@
 
 :func:`run_campaign` expands and validates the spec, prepares the folder (``runs/``,
 ``spec.toml``, ``environment.json``), keeps the runs the catalogue already has as done (with
-their log), and submits the others to a Dask cluster: by default a ``LocalCluster`` on this
-machine (one process per worker, one thread each: a controller is Python and holds the GIL;
-scheduler and dashboard on 127.0.0.1), or the cluster of ``scheduler`` (``tcp://host:port``).
-Each finished task's row goes into the catalogue at once (:mod:`.catalogue`; tasks that
-finish while it is being written go in with the next rewrite); a task that
-fails, or whose worker died, is a ``failed`` row and the others go on. Nothing but data
-crosses to a worker: JSON text and paths, the task named by its module.
-"""
+their log), and submits the others, longest first, to a Dask cluster (:mod:`.cluster`): by
+default a ``LocalCluster`` on this machine (one process per worker, one thread each: a
+controller is Python and holds the GIL; scheduler and dashboard on 127.0.0.1), or the cluster
+of ``scheduler`` (``tcp://host:port``). For a new folder the cluster starts while the spec is
+expanded. Each finished task's row goes into the catalogue at once (:mod:`.catalogue`; tasks
+that finish while it is being written go in with the next rewrite); a task that fails, or
+whose worker died, is a ``failed`` row and the others go on. Nothing but data crosses to a
+worker: JSON text and paths, the task named by its module."""
 
 from __future__ import annotations
 
 import contextlib
-import logging
-import os
+import itertools
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,7 +34,7 @@ from asterisk_logs.campaign.catalogue import (
     write_environment,
 )
 from asterisk_logs.campaign.errors import CampaignError
-from asterisk_logs.campaign.jobs import Job, expand
+from asterisk_logs.campaign.jobs import Job, iter_jobs, unique
 from asterisk_logs.campaign.spec import CampaignSpec
 from asterisk_logs.campaign.tasks import RUNS_FOLDER, TASKS, first_line
 
@@ -107,50 +106,6 @@ def prepare_folder(spec: CampaignSpec, folder: Path, force: bool = False) -> Non
     (folder / SPEC).write_text(spec.to_toml())
 
 
-@contextlib.contextmanager
-def _client(workers: int | None, scheduler: str | None, processes: bool) -> Iterator[Any]:
-    """A Dask client of ``scheduler``'s cluster, or of a local cluster of ``workers``
-    (worker processes, or threads of this one when not ``processes``)."""
-    from distributed import Client, LocalCluster  # noqa: PLC0415 (only when a campaign runs)
-
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout=CONNECT_TIMEOUT)  # type: ignore[no-untyped-call]
-        except (OSError, TimeoutError) as err:
-            raise CampaignError(
-                f"no Dask scheduler answers at {scheduler} ({first_line(err)})",
-                "start one (dask scheduler --host 127.0.0.1) or drop --scheduler",
-            ) from err
-        with client:
-            yield client
-        return
-    n = workers if workers is not None else max(1, os.cpu_count() or 1)
-    # Threads of this process talk in-process (no host); worker processes over loopback only.
-    where = {"host": "127.0.0.1"} if processes else {}
-    with (
-        LocalCluster(  # type: ignore[no-untyped-call]
-            n_workers=n,
-            threads_per_worker=1,
-            processes=processes,
-            dashboard_address="127.0.0.1:0",
-            silence_logs=logging.ERROR,
-            **where,
-        ) as cluster,
-        Client(cluster) as client,  # type: ignore[no-untyped-call]
-    ):
-        yield client
-
-
-def _dashboard(client: Any) -> str | None:
-    """The dashboard's address, when the scheduler serves one (it needs bokeh)."""
-    import importlib.util  # noqa: PLC0415
-
-    if importlib.util.find_spec("bokeh") is None:
-        return None
-    link = client.dashboard_link
-    return str(link) if link else None
-
-
 def _done_rows(folder: Path) -> dict[str, Row]:
     """The catalogue's rows by run id (none for a new folder)."""
     if not (folder / CATALOGUE).is_file():
@@ -185,17 +140,31 @@ def run_campaign(
     threads of this process (tests, a debugger); ``submit``: called with each submitted job."""
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers {workers}", "give 1 or more workers")
+    from asterisk_logs.campaign.cluster import ClusterStart, dashboard_link  # noqa: PLC0415
+
     out = Path(folder)
-    jobs = expand(spec)  # every run validated before anything is written
     check_folder(spec, out, force)
-    rows = _done_rows(out) if out.is_dir() else {}
-    todo = [j for j in jobs if not _is_done(rows.get(j.run_id, {}), out)]
-    skipped = len(jobs) - len(todo)
     tell = progress or Progress()
     ran = failed = 0
     with contextlib.ExitStack() as stack:
+        pending = iter_jobs(spec)  # every run validated before anything is written
+        first = list(itertools.islice(pending, 1))  # a misspelt name: refused before a start
+
+        def start() -> ClusterStart:
+            cluster = ClusterStart(workers, scheduler, processes, CONNECT_TIMEOUT)
+            stack.callback(cluster.close)
+            return cluster
+
+        # A new folder has every run to do: its cluster starts while the rest is expanded.
+        starting = start() if first and not (out / CATALOGUE).is_file() else None
+        jobs = unique(itertools.chain(first, pending))
+        rows = _done_rows(out) if out.is_dir() else {}
+        todo = [j for j in jobs if not _is_done(rows.get(j.run_id, {}), out)]
+        skipped = len(jobs) - len(todo)
+        if todo and starting is None:
+            starting = start()
         # A cluster that cannot be reached is refused before anything is written.
-        client = stack.enter_context(_client(workers, scheduler, processes)) if todo else None
+        client = starting.client() if todo and starting is not None else None
         prepare_folder(spec, out, force)
         if todo or not (out / ENVIRONMENT).is_file():  # where the new runs run
             extra: dict[str, Any] = {"scheduler": scheduler or "local", "workers": workers}
@@ -203,7 +172,8 @@ def run_campaign(
                 extra["worker_environments"] = client.run(environment)
             write_environment(out, extra)
         stack.callback(tell.close)
-        tell.start(len(todo), skipped, None if client is None else _dashboard(client))
+        link = None if client is None else dashboard_link(client, local=scheduler is None)
+        tell.start(len(todo), skipped, link)
         if client is not None:
             ran, failed = _run_jobs(client, todo, jobs, rows, out, tell, submit)
     catalogue = write_catalogue(out, _in_order(rows, jobs))

@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,7 +26,7 @@ from asterisk_logs.run import RunSpec
 if TYPE_CHECKING:
     from asterisk_logs.campaign.spec import CampaignSpec
 
-__all__ = ["RUN_ID_CHARS", "Job", "expand", "replay_job", "run_job"]
+__all__ = ["RUN_ID_CHARS", "Job", "expand", "iter_jobs", "replay_job", "run_job", "unique"]
 
 #: Length of a run id (hex digits of a SHA-256).
 RUN_ID_CHARS = 16
@@ -75,18 +75,27 @@ def _run_id(parts: Mapping[str, Any]) -> str:
 def expand(spec: CampaignSpec) -> list[Job]:
     """One :class:`Job` per run, every one validated (a bad name or value raises
     :class:`CampaignError` naming the run); a run given twice runs once."""
-    jobs = _run_jobs(spec) if spec.mode == "run" else _replay_jobs(spec)
-    unique: dict[str, Job] = {}
+    return unique(iter_jobs(spec))
+
+
+def iter_jobs(spec: CampaignSpec) -> Iterator[Job]:
+    """The jobs of ``spec`` one by one, each validated as it comes (a run given twice comes
+    twice: :func:`unique`)."""
+    return _run_jobs(spec) if spec.mode == "run" else _replay_jobs(spec)
+
+
+def unique(jobs: Iterable[Job]) -> list[Job]:
+    """The jobs in their order, each run id once."""
+    out: dict[str, Job] = {}
     for job in jobs:
-        unique.setdefault(job.run_id, job)
-    return list(unique.values())
+        out.setdefault(job.run_id, job)
+    return list(out.values())
 
 
-def _run_jobs(spec: CampaignSpec) -> list[Job]:
+def _run_jobs(spec: CampaignSpec) -> Iterator[Job]:
     points = spec.points()
     known = _parameter_names(points, spec.controller_ref)
     everywhere: frozenset[str] = frozenset().union(*known.values())
-    jobs = []
     for point in points:
         names = known.get(spec.controller_ref(str(point.get("controller", "proposed"))))
         settings = dict(point)
@@ -94,21 +103,18 @@ def _run_jobs(spec: CampaignSpec) -> list[Job]:
             settings = {
                 k: v for k, v in point.items() if k in AXES or k in names or k not in everywhere
             }
-        jobs.append(run_job(spec, settings))
-    return jobs
+        yield run_job(spec, settings)
 
 
-def _replay_jobs(spec: CampaignSpec) -> list[Job]:
+def _replay_jobs(spec: CampaignSpec) -> Iterator[Job]:
     pairs = [(log, point) for log in spec.log_files() for point in spec.points()]
     taken = [_replay_names(log, spec.given_ref(point)) for log, point in pairs]
     everywhere: frozenset[str] = frozenset().union(*taken)
-    jobs = []
     for (log, point), known in zip(pairs, taken, strict=True):
         settings = {
             k: v for k, v in point.items() if k == "controller" or k in known or k not in everywhere
         }
-        jobs.append(replay_job(spec, log, settings))
-    return jobs
+        yield replay_job(spec, log, settings)
 
 
 def run_job(spec: CampaignSpec, point: Mapping[str, Any]) -> Job:
