@@ -135,13 +135,14 @@ def failure_table(rows: list[Row]) -> str:
                 r.get("seed") or 0,
             )
         )
-        which = "; ".join(f"{_name(r)} ({_detail(r['miss'])})" for r in mine)
+        which = "; ".join(_name(r) + _detail(r["miss"], meaning) for r in mine)
         lines.append(f"| {meaning} | {len(mine)} | {which} |")
     return "\n".join(lines)
 
 
-def _detail(miss: Miss) -> str:
-    return miss.detail.replace("|", "/")
+def _detail(miss: Miss, meaning: str) -> str:
+    """What the climb measured, in brackets (nothing when it says no more than ``meaning``)."""
+    return "" if miss.detail == meaning else f" ({miss.detail.replace('|', '/')})"
 
 
 def _source(folder: Path, rows: list[Row]) -> str:

@@ -105,7 +105,10 @@ def test_tables_count_each_group_and_name_each_failure(table: ModuleType, campai
     )
     assert "previous ideal 300 mm (rose 0.850 m of 0.900)" in text
     assert "proposed realistic 295 mm (a servo at stall 8.0 % of ticks)" in text
-    assert "previous realistic 300 mm seed 2 (a hook not seated" in text
+    assert (
+        "| a hook not seated in its U on the right rung | 1 | previous realistic 300 mm seed 2 |"
+        in text
+    )
     assert (
         "| the run did not finish (an error) | 1 | previous realistic 300 mm (ZeroDivisionError"
         in text
