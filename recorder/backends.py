@@ -11,7 +11,9 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from asterisk_logs.backend import Compliance
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.log.channels import TickChannel
 from asterisk_logs.log.writer import DEFAULT_FLUSH_INTERVAL_S
@@ -19,11 +21,57 @@ from asterisk_logs.loop import Observer
 from asterisk_logs.run import Experiment, RunSpec
 from recorder.record import BackendRecording, RecordResult, record_run
 
-__all__ = ["BACKENDS", "BACKEND_OPTIONS", "check_options", "record"]
+if TYPE_CHECKING:
+    from sim.mjcf import HookShape
+
+__all__ = [
+    "BACKENDS",
+    "BACKEND_OPTIONS",
+    "SIM_COMPLIANCE",
+    "check_options",
+    "record",
+    "sim_settings",
+]
+
+#: The sim options that set the servos' compliance (``sim.servo``; DX-117 control table 26-29
+#: and 48, in counts): option name -> :class:`~asterisk_logs.backend.Compliance` field.
+SIM_COMPLIANCE = {
+    "compliance_margin": "margin",
+    "compliance_slope": "slope",
+    "compliance_punch": "punch",
+}
+
+
+def _whole(name: str, text: str) -> int:
+    try:
+        return int(text)
+    except ValueError as err:
+        raise ParameterError(f"{name} = {text!r}", f"give {name} whole servo counts") from err
+
+
+def sim_settings(spec: RunSpec) -> tuple[Compliance | None, HookShape | None]:
+    """The servo compliance and the U-hook of a sim spec's options (None: the default), each
+    validated by its own class (:class:`Compliance`, :class:`sim.mjcf.HookShape`)."""
+    options = dict(spec.backend_options)
+    compliance = None
+    if any(name in options for name in SIM_COMPLIANCE):
+        counts = {f: _whole(n, options[n]) for n, f in SIM_COMPLIANCE.items() if n in options}
+        compliance = Compliance(**counts)
+    hook = None
+    if "hook_gap_m" in options:
+        from sim.mjcf import HookShape  # noqa: PLC0415 (MuJoCo only when simulating)
+
+        try:
+            gap = float(options["hook_gap_m"])
+        except ValueError as err:
+            raise ParameterError(f"hook_gap_m = {options['hook_gap_m']!r}", "give metres") from err
+        hook = HookShape(gap_m=gap)
+    return compliance, hook
 
 
 def _open_sim(spec: RunSpec, experiment: Experiment) -> BackendRecording:
-    """The simulated robot, in the spec's servo model and (seed) perturbed world."""
+    """The simulated robot, in the spec's servo model and compliance, (seed) perturbed world
+    and U-hook."""
     # MuJoCo only when simulating.
     from recorder.simulated import SimRecording  # noqa: PLC0415
     from sim.mjcf import scene_rungs  # noqa: PLC0415
@@ -31,7 +79,10 @@ def _open_sim(spec: RunSpec, experiment: Experiment) -> BackendRecording:
 
     world = None if spec.seed is None else draw(spec.seed, scene_rungs(experiment.scenario.rungs))
     realistic = spec.servo == "realistic"
-    return SimRecording(experiment.model, experiment.scenario, realistic, world)
+    compliance, hook = sim_settings(spec)
+    return SimRecording(
+        experiment.model, experiment.scenario, realistic, world, compliance=compliance, hook=hook
+    )
 
 
 def _open_dynamixel(spec: RunSpec, experiment: Experiment) -> BackendRecording:
@@ -60,9 +111,12 @@ BACKENDS: dict[str, Callable[[RunSpec, Experiment], BackendRecording]] = {
     "dynamixel": _open_dynamixel,
 }
 #: Backend name -> the options (``RunSpec.backend_options``) it takes; ``servo`` and ``seed``
-#: are the simulation's.
+#: are the simulation's fields. The sim's options (none: the defaults of docs/simulation.md):
+#: the DX-117 compliance margin, slope and punch [counts] (:data:`SIM_COMPLIANCE`; the ideal
+#: servo's spring follows the slope, the realistic one all three), and ``hook_gap_m``, the
+#: U-hook's play between the rung and each rod [m].
 BACKEND_OPTIONS: dict[str, frozenset[str]] = {
-    "sim": frozenset(),
+    "sim": frozenset({*SIM_COMPLIANCE, "hook_gap_m"}),
     "dynamixel": frozenset({"port", "baud", "bus_config", "torque_off"}),
 }
 
@@ -87,6 +141,8 @@ def check_options(spec: RunSpec) -> None:
                 f"{option} with --backend {spec.backend}",
                 f"{option} is for --backend {owner}: drop it, or add --backend {owner}",
             )
+    if spec.backend == "sim":
+        sim_settings(spec)  # values refused before anything runs
 
 
 def record(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Unpack
 
+from asterisk_logs.backend import Compliance
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.geometry import RobotModel
@@ -21,7 +22,7 @@ from sim.experiment import (
     lift_hook_check,
     settle_hanging,
 )
-from sim.mjcf import scene_for
+from sim.mjcf import HookShape, scene_for
 from sim.perturb import Perturbation
 from sim.servo import ServoModel
 
@@ -31,7 +32,8 @@ __all__ = ["SimRecording", "record_sim"]
 class SimRecording(BaseRecording):
     """A recording on the simulated robot: it hangs still for :data:`SETTLE_S` first, a fall
     ends the run, and the log gets the simulator's truth (/sim/contact_forces), the ``sim``
-    metadata record (servo model, settle time, a seeded world's draw) and the MJCF model."""
+    metadata record (servo model, settle time, a seeded world's draw, a compliance or hook
+    other than the defaults) and the MJCF model."""
 
     name = "sim"
     topics = schema.SIM_TOPICS
@@ -42,11 +44,18 @@ class SimRecording(BaseRecording):
         scenario: Scenario,
         realistic: bool = False,
         perturbation: Perturbation | None = None,
+        *,
+        compliance: Compliance | None = None,
+        hook: HookShape | None = None,
     ) -> None:
         self.realistic = realistic
         self.perturbation = perturbation
-        servo = ServoModel(model.stall_torque_nm, realistic=realistic)
-        self.backend = self.sim = SimBackend(scene_for(model, servo, scenario.rungs, perturbation))
+        self.compliance, self.hook = compliance, hook
+        servo = ServoModel(
+            model.stall_torque_nm, compliance=compliance or Compliance(), realistic=realistic
+        )
+        scene = scene_for(model, servo, scenario.rungs, perturbation, hook)
+        self.backend = self.sim = SimBackend(scene)
         self.fall = FallDetector(self.sim, settle_hanging(self.sim, SETTLE_S))
         self.truth = lambda: self.fall.last_truth
         #: A climb's hooks at each lift's start after the legs moved (simulator truth).
@@ -59,6 +68,11 @@ class SimRecording(BaseRecording):
         if self.perturbation is not None:
             info["seed"] = str(self.perturbation.seed)
             info["perturbation"] = self.perturbation.to_json()
+        if self.compliance is not None:  # margin, slope, punch [counts]
+            c = self.compliance
+            info["compliance"] = f"{c.margin},{c.slope},{c.punch}"
+        if self.hook is not None:
+            info["hook_gap_m"] = repr(self.hook.gap_m)
         return {"sim": info}
 
     def attachments(self) -> list[tuple[str, str, bytes]]:

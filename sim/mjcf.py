@@ -45,6 +45,10 @@ HOOK_PARTS = (
 )
 
 
+#: The hook's play a scene may have [m]: 0.5 mm (barely fits its rung) to 10 mm (loose).
+HOOK_GAP_RANGE_M = (0.0005, 0.010)
+
+
 @dataclass(frozen=True)
 class HookShape:
     """The U-hook: rounded rods joined by plates (estimates: the paper shows the hook only in
@@ -61,6 +65,11 @@ class HookShape:
     gap_m: float = 0.0025
     half_width_m: float = 0.012
     depth: float = 1.0
+
+    def __post_init__(self) -> None:
+        lo, hi = HOOK_GAP_RANGE_M
+        if not lo <= self.gap_m <= hi:
+            raise ParameterError(f"hook gap {self.gap_m} m", f"give {lo}..{hi} m of play")
 
 
 @dataclass(frozen=True)
@@ -196,10 +205,15 @@ def scene_rungs(rungs: int) -> int:
 
 
 def scene_for(
-    model: RobotModel, servo: ServoModel, rungs: int = 1, perturbation: Perturbation | None = None
+    model: RobotModel,
+    servo: ServoModel,
+    rungs: int = 1,
+    perturbation: Perturbation | None = None,
+    hook: HookShape | None = None,
 ) -> Scene:
     """The scene for an experiment that climbs ``rungs`` rungs (:func:`scene_rungs`)."""
-    return Scene(model, servo, n_rungs=scene_rungs(rungs), perturbation=perturbation)
+    shape = hook or HookShape()
+    return Scene(model, servo, scene_rungs(rungs), perturbation=perturbation, hook=shape)
 
 
 def _rot_z(a: float) -> FloatArray:

@@ -255,8 +255,20 @@ def _log_proxy(
         reading = Reading(t, q[t], zeros, zeros, np.ones((N_LEGS, N_JOINTS), dtype=bool))
         ticks.events.append(TickEvent(t, reading, 0.0, goal[t], record, False))
         truths.append(Truth(t, pos[t], quat[t], force[t], rung[t], 0.0, flat, flat, flat[:, 0]))
-    servo = ServoModel(model.stall_torque_nm, realistic=realistic)
+    servo = ServoModel(model.stall_torque_nm, _logged_compliance(log), realistic=realistic)
     return force_proxy(model, ticks, truths, servo)
+
+
+def _logged_compliance(log: Any) -> Any:
+    """The servos' compliance the run had (the ``sim`` record's ``compliance``: margin, slope,
+    punch; the DX-117 defaults when the record has none)."""
+    from asterisk_logs.backend import Compliance  # noqa: PLC0415
+
+    text = log.metadata.get("sim", {}).get("compliance")
+    if not text:
+        return Compliance()
+    margin, slope, punch = (int(v) for v in text.split(","))
+    return Compliance(margin, slope, punch)
 
 
 def _e_offset() -> int:

@@ -132,6 +132,12 @@ class FootSpaceController:
         """Whether :meth:`update` uses the feet's x at the start (``Measurement.p_x0``)."""
         return False
 
+    @property
+    def start_ramp(self) -> float:
+        """Samples over which the commands' corrections ramp in after a reset (parameter
+        ``start_ramp``; 0: the full correction from the first sample)."""
+        return float(getattr(self.params, "start_ramp", 0.0))
+
     def restore(self, state: ControllerState, start: ControllerState | None = None) -> None:
         """Continue as if ``state`` had been the last step (forced replay).
 
@@ -228,6 +234,12 @@ class FootSpaceController:
         overridden = u is None
         if u is None:
             u = self._numpy_update(feet, support, e, p_d, d_move, z_ref)
+        ramp = self.start_ramp
+        if ramp > 0 and self._tick + 1 < ramp:  # start_ramp: a fraction of the correction
+            w = (self._tick + 1) / ramp
+            p_dx = [a + (b - a) * w for a, b in zip(p_d[0::3], u.p_dx, strict=True)]
+            p_dz = [a + (b - a) * w for a, b in zip(p_d[2::3], u.p_dz, strict=True)]
+            u = u._replace(p_dx=p_dx, p_dz=p_dz)
         # Step 9: joint commands by inverse kinematics: J1 held (j1_hold), or its branch
         # following the measured q1.
         target = p_d.copy()
@@ -317,6 +329,15 @@ class FootSpaceController:
         target = np.array(p_d_prev)
         target[..., 0] = u.p_dx
         target[..., 2] = u.p_dz
+        ramp = self.start_ramp
+        if ramp > 0 and since_reset is not None:  # start_ramp, as in advance()
+            w = np.asarray(since_reset, np.float64)[..., None] + 1.0
+            w /= ramp
+            early = w < 1.0
+            for axis in (0, 2):
+                prev = p_d_prev[..., axis]
+                ramped = prev + (target[..., axis] - prev) * w
+                target[..., axis] = np.where(early, ramped, target[..., axis])
         hold = self.holds_j1
         if hold and not self._plane:
             raise ValueError(f"{self.name}: forced() holds J1: reset() or restore() it first")

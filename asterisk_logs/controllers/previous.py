@@ -35,6 +35,7 @@ from asterisk_logs.controllers.proposed_params import (
     GAIN_RANGE,
     R_RANGE_M,
     j1_hold_param,
+    start_ramp_param,
 )
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
@@ -65,6 +66,7 @@ class PreviousParams(ControllerParams):
     balance_load: bool = switch(True, "our reading of IV-E.1: docs/controllers.md#balance_load")
 
     j1_hold: bool = j1_hold_param()
+    start_ramp: float = start_ramp_param()
 
     #: Logs recorded before ``balance_load`` and ``j1_hold`` existed ran the printed term and
     #: the free 3-D IK.

@@ -18,6 +18,7 @@ __all__ = [
     "X_FALLBACK_TIE",
     "ProposedParams",
     "j1_hold_param",
+    "start_ramp_param",
 ]
 
 _PAPER = "paper IV-D"
@@ -35,6 +36,13 @@ def j1_hold_param() -> Any:
     """The ``j1_hold`` field of both controllers' parameters
     (:attr:`asterisk_logs.controllers.footspace.FootSpaceController.holds_j1`)."""
     return switch(True, "paper IV-A: docs/controllers.md#j1_hold")
+
+
+def start_ramp_param() -> Any:
+    """The ``start_ramp`` field of both controllers' parameters
+    (:attr:`asterisk_logs.controllers.footspace.FootSpaceController.start_ramp`); 0, the
+    default, is the step every log before it ran."""
+    return param(0.0, "samples", "ours: docs/controllers.md#start_ramp", (0.0, 10_000.0))
 
 
 #: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
@@ -63,6 +71,7 @@ class ProposedParams(ControllerParams):
     d_ramp: float = param(200.0, "samples", "ours: docs/controllers.md#d_ramp", (0.0, 10_000.0))
     x_follow: bool = switch(True, "ours: docs/controllers.md#x_follow")
     j1_hold: bool = j1_hold_param()
+    start_ramp: float = start_ramp_param()
 
     #: Logs recorded before ``x_limit``, ``d_ramp``, ``x_follow`` and ``j1_hold`` existed ran
     #: eqs. (8)/(9) as printed and the free 3-D IK.
