@@ -32,13 +32,13 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from asterisk_logs.campaign.criteria import NOMINAL_TARGET, PERTURBED_TARGET, climb_miss
+
 RUNGS = 3
 SPACINGS_MM = tuple(range(245, 351, 5))
 CONTROLLERS = ("proposed", "previous")
 SERVOS = ("ideal", "realistic")
 SEED_SPACING_MM = 300
-NOMINAL_TARGET = 1.0
-PERTURBED_TARGET = 0.95
 
 
 def climb(job: tuple[str, float, bool, int | None]) -> dict[str, Any]:
@@ -72,18 +72,10 @@ def climb(job: tuple[str, float, bool, int | None]) -> dict[str, Any]:
 
 
 def verdict(s: dict[str, Any], spacing: float) -> str | None:
-    """None if the climb meets every criterion, else the first it misses."""
-    if s.get("fell"):
-        return f"fell ({s.get('stop_reason')})"
-    if s.get("gait_stop") != "done" or s.get("rungs_climbed") != RUNGS:
-        return f"{s.get('rungs_climbed')} rung(s): {s.get('gait_stop')}"
-    if abs(float(s["rise_m"]) - RUNGS * spacing) > 0.02:
-        return f"rose {s['rise_m']:.3f} m of {RUNGS * spacing:.3f}"
-    if s.get("hooks_seated_right") is not True:
-        return "a hook not seated in its U on the right rung"
-    if float(s["saturated_servo_max_fraction"]) > 0.05:
-        return f"a servo at stall {float(s['saturated_servo_max_fraction']) * 100:.1f} % of ticks"
-    return None
+    """None if the climb meets every criterion of docs/gait.md, else the first it misses
+    (:func:`asterisk_logs.campaign.criteria.climb_miss`, as the campaign's tables judge)."""
+    miss = climb_miss(s, spacing, RUNGS)
+    return None if miss is None else miss.detail
 
 
 def jobs(
