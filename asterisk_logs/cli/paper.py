@@ -76,6 +76,23 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         action="store_true",
         help="fresh runs: servo dead band, 0.29 deg encoder counts and gear friction",
     )
+    p.add_argument(
+        "--sim",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="fresh runs: a sim backend option (compliance_margin, compliance_slope, "
+        "compliance_punch [counts], hook_gap_m [m]); the runs then go through the recorder",
+    )
+    p.add_argument(
+        "--calibrate",
+        metavar="SPEC.toml",
+        help="search the unknowns a spec lists (campaigns/paper-calibration.toml) and print "
+        "the best points and their residuals; with --out DIR: DIR/calibration.md, points.csv",
+    )
+    p.add_argument(
+        "--workers", type=int, default=2, help="--calibrate: processes (default 2; 1: in this one)"
+    )
     add_set_option(p)
     add_geometry_option(p)
     p.set_defaults(func=run)
@@ -145,11 +162,22 @@ def _from_logs(paths: list[str]) -> dict[str, PaperTrace]:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    if args.log and (args.set or args.realistic or args.geometry):
+    if args.log and (args.set or args.realistic or args.geometry or args.sim):
         raise ParameterError(
-            "--log with --set, --realistic or --geometry",
+            "--log with --set, --realistic, --sim or --geometry",
             "a log keeps the parameters, servos and geometry it ran with: drop those options",
         )
+    if args.calibrate is not None:
+        given = [o for o, v in (("--log", args.log), ("--set", args.set), ("--sim", args.sim),
+                                ("--realistic", args.realistic), ("--check", args.check),
+                                ("--json", args.json)) if v]  # fmt: skip
+        if given:
+            raise ParameterError(
+                f"--calibrate with {', '.join(given)}",
+                "the spec lists every setting the search runs: put them there",
+            )
+        if args.workers < 1:
+            raise ParameterError(f"--workers {args.workers}", "give 1 or more")
     if args.json and args.markdown:
         raise ParameterError("--json with --markdown", "choose one output format")
     if args.out is not None:
@@ -194,11 +222,71 @@ def _json_ready(obj: Any) -> Any:
     return obj
 
 
+def _sim_options(items: list[str]) -> dict[str, str]:
+    from recorder.backends import BACKEND_OPTIONS  # noqa: PLC0415
+
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or name not in BACKEND_OPTIONS["sim"]:
+            raise ParameterError(
+                f"--sim {item}",
+                f"give NAME=VALUE, NAME one of {', '.join(sorted(BACKEND_OPTIONS['sim']))}",
+            )
+        out[name] = value
+    return out
+
+
+def recorded_traces(
+    overrides: dict[str, dict[str, str]], shared: dict[str, str], geometry: str | None
+) -> dict[str, PaperTrace]:
+    """Both methods' paper-lifts through the recorder (sim backend options in ``shared``),
+    every run validated before the first."""
+    import tempfile  # noqa: PLC0415
+
+    from asterisk_logs.analysis.paper_search import spec_for, trace_of  # noqa: PLC0415
+
+    specs = {m: spec_for(m, shared, overrides.get(m, {}), geometry) for m in METHODS}
+    with tempfile.TemporaryDirectory(prefix="asterisk-paper-") as folder:
+        return {m: trace_of(spec.to_json(), folder) for m, spec in specs.items()}
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from asterisk_logs.analysis.paper_search import SearchSpec, run_search  # noqa: PLC0415
+    from asterisk_logs.analysis.paper_search_render import (  # noqa: PLC0415
+        points_csv,
+        search_markdown,
+    )
+
+    spec = SearchSpec.from_toml(args.calibrate)
+
+    def tell(done: int, total: int) -> None:
+        if done % 10 == 0 or done == total:
+            print(f"{done}/{total} runs", file=sys.stderr)
+
+    result = run_search(spec, workers=args.workers, geometry=args.geometry, progress=tell)
+    text = search_markdown(result, spec, level=3)
+    if args.out is not None:
+        out = Path(args.out)
+        out.mkdir(exist_ok=True)
+        (out / "calibration.md").write_text(text)
+        (out / "points.csv").write_text(points_csv(result))
+        print(f"wrote {out}: calibration.md, points.csv", file=sys.stderr)
+    print(text, end="")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk paper``."""
     _check_args(args)
+    if args.calibrate is not None:
+        return _calibrate(args)
     if args.log:
         traces = _from_logs(args.log)
+    elif args.sim:
+        model = model_from_args(args)
+        shared = _sim_options(args.sim) | ({"servo": "realistic"} if args.realistic else {})
+        traces = recorded_traces(_overrides(args.set, model), shared, args.geometry)
     else:
         model = model_from_args(args)
         traces = simulate_traces(model, _overrides(args.set, model), realistic=args.realistic)
