@@ -24,6 +24,7 @@ sim backend options, and its catalogue has one row per run where a point needs t
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import sys
 import tempfile
@@ -153,7 +154,7 @@ def spec_for(
 
 def trace_of(spec_json: str, folder: str) -> PaperTrace:
     """Record one run (a RunSpec's JSON) into a temporary log in ``folder``, read its trace
-    and remove the log (the task of the pool)."""
+    (its source: ``simulation``, the log being gone) and remove the log (the pool's task)."""
     from asterisk_logs.analysis.paper_trace import trace_from_log  # noqa: PLC0415
     from asterisk_logs.run import RunSpec  # noqa: PLC0415
     from recorder.backends import record  # noqa: PLC0415
@@ -162,7 +163,7 @@ def trace_of(spec_json: str, folder: str) -> PaperTrace:
     path = Path(folder) / f"{spec.content_hash()[:16]}.mcap"
     try:
         record(spec, path)
-        return trace_from_log(path)
+        return dataclasses.replace(trace_from_log(path), source="simulation")
     finally:
         path.unlink(missing_ok=True)
 
