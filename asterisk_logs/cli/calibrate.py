@@ -8,7 +8,6 @@ from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
-from asterisk_logs.analysis.calibration import FIT_FIELDS, calibrate, residuals
 from asterisk_logs.cli.common import (
     add_geometry_option,
     check_output,
@@ -82,6 +81,9 @@ def write_fitted(model: RobotModel, source_text: str, out: Path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk calibrate``."""
+    # scipy.optimize (0.75 s to import) only for this verb, not for every `asterisk` start
+    from asterisk_logs.analysis.calibration import FIT_FIELDS, calibrate, residuals  # noqa: PLC0415
+
     model = model_from_args(args)
     if args.write and not args.fit:
         raise GeometryError("--write needs --fit", "add --fit")
