@@ -17,7 +17,7 @@ from recorder.record import RecordResult
 
 #: Functions that do the work of a verb: none may run before every argument was checked.
 WORK = (
-    "asterisk_logs.cli.calibrate.calibrate",
+    "asterisk_logs.analysis.calibration.calibrate",
     "recorder.simulated.record_sim",
     "recorder.hardware.record_dynamixel",
     "recorder.backends.record",
