@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
         (
             "campaign.py",
             ["--lifts", "2", "--climbs", "1", "--rows", "1000"],
-            {"speedup", "overhead", "query_s", "one_by_one_s", "campaign_s"},
+            {"speedup", "overhead", "scheduling_overhead", "query_s", "one_by_one_s", "campaign_s"},
         ),
     ],
 )
