@@ -116,33 +116,53 @@ def pass_table(rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
+#: Measured numbers in a gait fault's text ("(E 8.2 mm)", "19 mm out"), left out of its kind.
+_MEASURED = re.compile(r" \((?:E )?[-+\d.]+ mm[^)]*\)| [-+\d.]+ mm out")
+
+
+def _kind(miss: Miss) -> str:
+    """The failure's row: the criterion's meaning, or for a stopped gait the fault it named."""
+    if miss.criterion != "gait" or "gait fault: " not in miss.detail:
+        return CRITERIA[miss.criterion]
+    return "the gait stopped: " + _MEASURED.sub("", miss.detail.split("gait fault: ", 1)[1])
+
+
 def failure_table(rows: list[Row]) -> str:
-    """The climbs that did not pass, by the first criterion each missed (Markdown)."""
+    """The climbs that did not pass, by the first criterion each missed (a stopped gait by the
+    fault it named), most frequent first (Markdown)."""
     failed = [r for r in rows if r["miss"] is not None]
     if not failed:
         return "Every climb passed."
-    lines = ["| first criterion missed | climbs | which (what it measured) |", "|---|---|---|"]
-    for criterion, meaning in CRITERIA.items():
-        mine = [r for r in failed if r["miss"].criterion == criterion]
-        if not mine:
-            continue
-        mine.sort(
-            key=lambda r: (
-                ORDER.get(str(r["controller"]), 9),
-                str(r["controller"]),
-                ORDER.get(str(r["servo"]), 9),
-                float(r["l_mm"]),
-                r.get("seed") or 0,
-            )
+    failed.sort(
+        key=lambda r: (
+            ORDER.get(str(r["controller"]), 9),
+            str(r["controller"]),
+            ORDER.get(str(r["servo"]), 9),
+            float(r["l_mm"]),
+            r.get("seed") or 0,
         )
-        which = "; ".join(_name(r) + _detail(r["miss"], meaning) for r in mine)
-        lines.append(f"| {meaning} | {len(mine)} | {which} |")
+    )
+    kinds: dict[str, list[Row]] = {}
+    for criterion in CRITERIA:  # criteria in their order, a stopped gait's faults by count
+        mine = [r for r in failed if r["miss"].criterion == criterion]
+        by_kind: dict[str, list[Row]] = {}
+        for r in mine:
+            by_kind.setdefault(_kind(r["miss"]), []).append(r)
+        for kind, group in sorted(by_kind.items(), key=lambda kv: (-len(kv[1]), kv[0])):
+            kinds[kind] = group
+    lines = ["| failure (first criterion missed) | climbs | which |", "|---|---|---|"]
+    for kind, group in kinds.items():
+        which = "; ".join(_name(r) + _detail(r["miss"], kind) for r in group)
+        lines.append(f"| {kind.replace('|', '/')} | {len(group)} | {which} |")
     return "\n".join(lines)
 
 
-def _detail(miss: Miss, meaning: str) -> str:
-    """What the climb measured, in brackets (nothing when it says no more than ``meaning``)."""
-    return "" if miss.detail == meaning else f" ({miss.detail.replace('|', '/')})"
+def _detail(miss: Miss, kind: str) -> str:
+    """What the climb measured, in brackets (nothing when its row says no more)."""
+    if miss.criterion == "gait" and "gait fault: " in miss.detail:
+        climbed = miss.detail.split(" rung(s)", 1)[0]
+        return f" ({climbed} rung{'' if climbed == '1' else 's'})" if climbed.isdigit() else ""
+    return "" if miss.detail == kind else f" ({miss.detail.replace('|', '/')})"
 
 
 def _source(folder: Path, rows: list[Row]) -> str:

@@ -58,6 +58,8 @@ def _climb(controller: str, servo: str, l_mm: float, seed: int | None = None, **
 
 
 FAILED = {"status": "failed", "error": "ZeroDivisionError: boom", "fell": None}
+#: A gait fault: the two climbs that named it, with different measured numbers, share a row.
+STRUCK = "gait fault: leg 4 struck the rung with a prong {} mm out on every try"
 FELL = {"fell": True, "stop_reason": "fall: body dropped", "rungs_climbed": 1, "gait_stop": "fall"}
 ROWS = [
     *(_climb("proposed", "ideal", mm) for mm in (290, 295, 300)),
@@ -72,6 +74,10 @@ ROWS = [
     *(_climb("proposed", "realistic", 300, seed) for seed in (1, 2, 3, 4)),
     _climb("previous", "realistic", 300, 1),
     _climb("previous", "realistic", 300, 2, hooks_seated_right=False),
+    *(
+        _climb("previous", "realistic", 300, seed, rungs_climbed=n, gait_stop=STRUCK.format(mm))
+        for seed, n, mm in ((3, 1, 19), (4, 2, 22))
+    ),
     {"run_id": "a-lift", "status": "done", "scenario": "paper-lift", "controller": "proposed"},
 ]
 
@@ -89,7 +95,7 @@ def test_tables_count_each_group_and_name_each_failure(table: ModuleType, campai
     assert "| previous, ideal, 290–300 mm, every 5 mm | 0/3 (0 %) | 100 % (below) |" in text
     assert "| previous, realistic, 290–300 mm, every 5 mm | 2/3 (67 %) | 100 % (below) |" in text
     assert "| proposed, realistic, 300 mm, 4 seeds | 4/4 (100 %) | 95 % |" in text
-    assert "| previous, realistic, 300 mm, 2 seeds | 1/2 (50 %) | 95 % (below) |" in text
+    assert "| previous, realistic, 300 mm, 4 seeds | 1/4 (25 %) | 95 % (below) |" in text
     lines = text.splitlines()
     titles = [line.split(" | ")[0] for line in lines if line.startswith("| p")]
     assert titles[:3] == [
@@ -103,6 +109,11 @@ def test_tables_count_each_group_and_name_each_failure(table: ModuleType, campai
         "previous ideal 295 mm (2 rung(s): stuck)"
         in by_reason["| the gait stopped before the last rung"]
     )
+    assert (
+        "| the gait stopped: leg 4 struck the rung with a prong on every try | 2 | "
+        "previous realistic 300 mm seed 3 (1 rung); previous realistic 300 mm seed 4 (2 rungs) |"
+        in lines
+    )
     assert "previous ideal 300 mm (rose 0.850 m of 0.900)" in text
     assert "proposed realistic 295 mm (a servo at stall 8.0 % of ticks)" in text
     assert (
@@ -113,7 +124,7 @@ def test_tables_count_each_group_and_name_each_failure(table: ModuleType, campai
         "| the run did not finish (an error) | 1 | previous realistic 300 mm (ZeroDivisionError"
         in text
     )
-    assert text.startswith("18 climbs of `asterisk sweep campaigns/robustness.toml`")
+    assert text.startswith("20 climbs of `asterisk sweep campaigns/robustness.toml`")
 
 
 def test_the_criteria_are_the_robustness_benchmarks(table: ModuleType) -> None:
@@ -134,7 +145,7 @@ def test_write_replaces_only_the_marked_text(
     page.write_text(f"{before}{table.BEGIN}\nold table\n{table.END}{after}")
     assert table.main([str(campaign), "--write", "--page", str(page)]) == 0
     written = page.read_text()
-    assert written.startswith(before + table.BEGIN + "\n18 climbs")
+    assert written.startswith(before + table.BEGIN + "\n20 climbs")
     assert written.endswith(table.END + after)
     assert "old table" not in written and "| previous, ideal" in written
     assert table.main([str(campaign), "--write", "--page", str(page)]) == 0
