@@ -137,7 +137,7 @@ class Walker:
         )
         if opcode not in _KNOWN or end > self.size or misplaced:
             return self._bad_frame(pos, opcode, length)
-        self.last_start = pos
+        prev, self.last_start = self.last_start, pos
         try:
             sound = self._record(opcode, pos, self.buf[pos + 9 : end])
         except _PARSE_ERRORS as err:
@@ -147,9 +147,13 @@ class Walker:
             sound = False
         if not sound:
             # Its length may be damaged too: resume at the first record its span could hide.
+            # Or the record before it was damaged, and its length hid a chunk's start.
+            hidden = self._next_start(prev) if prev < pos else None
+            if hidden is not None and (hidden >= pos or not self._spans(hidden, pos)):
+                hidden = None
             found = [
                 x
-                for x in (end if self._plausible(end) else None, self._next_start(pos))
+                for x in (end if self._plausible(end) else None, self._next_start(pos), hidden)
                 if x is not None
             ]
             if not found:
@@ -200,6 +204,10 @@ class Walker:
             return at == self.size
         opcode, length = _HEAD.unpack_from(self.buf, at)
         return opcode in _KNOWN and at + 9 + length <= self.size
+
+    def _spans(self, start: int, pos: int) -> bool:
+        """Whether the record at ``start`` runs past ``pos``."""
+        return start + 9 + int(_HEAD.unpack_from(self.buf, start)[1]) > pos
 
     def _next_start(self, after: int) -> int | None:
         """The next record after a damaged one: indexed by the summary, or a chunk header."""

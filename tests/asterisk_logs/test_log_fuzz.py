@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import itertools
 import resource
 import subprocess
 import sys
@@ -26,7 +27,7 @@ from asterisk_logs.log.read import scan
 from asterisk_logs.log.writer import LogWriter
 from asterisk_logs.scenarios import hold
 from recorder.simulated import record_sim
-from tests.asterisk_logs.log_mutants import Case, crafted, mutants
+from tests.asterisk_logs.log_mutants import Case, crafted, mutants, records
 
 #: Seconds one case may take through every tool (a hang is far beyond it).
 CASE_S = 20.0
@@ -167,3 +168,24 @@ def test_the_command_line_on_hostile_logs(base: bytes, tmp_path: Path) -> None:
             )
             assert proc.returncode in (0, 2, 3), (path, proc.returncode, proc.stderr)
             assert "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_a_chunk_hidden_by_a_damaged_index_before_it_is_kept(base: bytes, tmp_path: Path) -> None:
+    """A byte lost inside the message index before a chunk: the index still reads, but its
+    length now ends inside the chunk, and what is read there fails (with some chunks'
+    lengths, as a known record). The chunk that the index's span hid is found again."""
+    recs = records(base)
+    pairs = [
+        (a, b)
+        for a, b in itertools.pairwise(recs)
+        if a.opcode == 0x07 and b.opcode == 0x06 and b.messages
+    ]
+    assert len(pairs) >= 4
+    path = tmp_path / "x.mcap"
+    for index, chunk in pairs:
+        for at in range(15, index.end - index.start, 8):
+            data = base[: index.start + at] + base[index.start + at + 1 :]
+            path.write_bytes(data)
+            intact = sum(r.messages for r in recs if r.messages and base[r.start : r.end] in data)
+            assert base[chunk.start : chunk.end] in data
+            assert scan(path).message_count >= intact, (index.start, at)
