@@ -9,7 +9,6 @@ paper's d_move of -1 mm per sample, the previous method's 0.067 m/s (IV-E.2).
 from __future__ import annotations
 
 from asterisk_logs.backend import CONTROL_PERIOD_NS
-from asterisk_logs.controllers.footspace import FootSpaceController
 
 __all__ = [
     "LIFT_STEP_M",
@@ -33,8 +32,9 @@ SETTLE_SAMPLES = 100
 def lift_step_m(controller: object) -> float:
     """d_move per sample [m] of a lift with ``controller``: its declared ``lift_speed_m_s``
     over one control period, else the paper's :data:`LIFT_STEP_M`."""
-    speed = controller.lift_speed_m_s if isinstance(controller, FootSpaceController) else None
-    if speed is None:
+    # Read by name: the controllers import this module's constants.
+    speed = getattr(controller, "lift_speed_m_s", None)
+    if not isinstance(speed, int | float):
         return LIFT_STEP_M
     return -speed * CONTROL_PERIOD_NS * 1e-9
 

@@ -51,8 +51,21 @@ def _imports(path: Path, modules: set[str]) -> set[str]:
             names = [a.name for a in node.names]
         else:
             continue
+        # Importing a.b.c runs the package a.b first (its __init__), unless a.b is a package
+        # of the importing module (then it is running already); the top packages' __init__
+        # modules only name what they offer.
+        parents = {".".join(n.split(".")[:k]) for n in names for k in range(2, n.count(".") + 1)}
         out.update(n for n in names if n in modules)
+        out.update(n for n in parents - set(_packages_of(path)) if n in modules)
     return out
+
+
+def _packages_of(path: Path) -> list[str]:
+    """The packages a module file is in (a.b.c.py: a, a.b; a/b/__init__.py: a, a.b)."""
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return [".".join(parts[:k]) for k in range(1, len(parts))] + (
+        [".".join(parts[:-1])] if parts[-1] == "__init__" else []
+    )
 
 
 def test_no_module_imports_itself_through_others() -> None:
