@@ -29,7 +29,6 @@ import itertools
 import sys
 import tempfile
 import time
-import tomllib
 from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -42,6 +41,7 @@ from asterisk_logs.analysis.paper import paper_report
 from asterisk_logs.analysis.paper_residuals import Residual, residuals, score
 from asterisk_logs.analysis.paper_trace import METHODS, PaperTrace
 from asterisk_logs.errors import AsteriskError, ParameterError
+from asterisk_logs.tomlfile import read_toml
 
 __all__ = ["Point", "SearchResult", "SearchSpec", "run_search", "spec_for"]
 
@@ -92,12 +92,7 @@ class SearchSpec:
     def from_toml(cls, path: str | Path) -> SearchSpec:
         """The spec of a TOML file."""
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except OSError as err:
-            raise ParameterError(f"cannot read {p} ({err.strerror})", "give a spec file") from err
-        except tomllib.TOMLDecodeError as err:
-            raise ParameterError(f"{p} is not TOML ({err})", "fix the file") from err
+        data = read_toml(p, ParameterError)
         return cls.from_dict(data)
 
     @classmethod

@@ -33,13 +33,13 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from asterisk_logs.campaign.errors import CampaignError
+from asterisk_logs.tomlfile import read_toml
 
 __all__ = ["AXES", "MODES", "REPLAY_MODES", "CampaignSpec", "grid_from_items", "parse_grid_item"]
 
@@ -196,12 +196,7 @@ class CampaignSpec:
     def from_toml(cls, path: str | Path) -> CampaignSpec:
         """The spec of a TOML file (relative paths are taken from its folder)."""
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except OSError as err:
-            raise CampaignError(f"cannot read {p} ({err.strerror})", "give a spec file") from err
-        except tomllib.TOMLDecodeError as err:
-            raise CampaignError(f"{p} is not TOML ({err})", "fix the file") from err
+        data = read_toml(p, CampaignError)
         return cls.from_dict(data, root=str(p.resolve().parent))
 
     @classmethod
