@@ -135,8 +135,9 @@ def check_options(spec: RunSpec) -> None:
     taken = BACKEND_OPTIONS.get(spec.backend, frozenset())
     for name, _ in spec.backend_options:
         if name not in taken:
-            option = "--" + name.replace("_", "-")
             owner = next((b for b, names in BACKEND_OPTIONS.items() if name in names), "?")
+            # as given on the command line: the sim's options by --sim, the others by name
+            option = f"--sim {name}" if owner == "sim" else "--" + name.replace("_", "-")
             raise ParameterError(
                 f"{option} with --backend {spec.backend}",
                 f"{option} is for --backend {owner}: drop it, or add --backend {owner}",

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from asterisk_logs.analysis.forces import foot_forces
+from asterisk_logs.backend import Compliance
 from asterisk_logs.controllers.base import Controller
 from asterisk_logs.controllers.capabilities import gait_of
 from asterisk_logs.errors import AsteriskError
@@ -24,7 +25,7 @@ from asterisk_logs.loop import Observer, RunOutcome, TickEvent, run
 from asterisk_logs.phases import GaitPhase
 from asterisk_logs.scenarios import Scenario
 from sim.backend import SimBackend, Truth
-from sim.mjcf import Scene, scene_for, scene_rungs
+from sim.mjcf import HookShape, Scene, scene_for, scene_rungs
 from sim.perturb import Perturbation, draw
 from sim.servo import ServoModel
 
@@ -108,18 +109,23 @@ def simulate(
     observers: Sequence[Observer] = (),
     seed: int | None = None,
     perturbation: Perturbation | None = None,
+    compliance: Compliance | None = None,
+    hook: HookShape | None = None,
 ) -> SimRun:
     """Run ``scenario`` with ``controller`` on the simulated robot and summarise it.
 
     The robot first hangs for ``settle_s`` with the servos holding the start posture (the
     controller off), as a real experiment starts from a robot already hanging still.
     ``seed`` (>= 1) perturbs the world (:mod:`sim.perturb`), or ``perturbation`` gives the
-    drawn values themselves (a log's); neither: the nominal world.
+    drawn values themselves (a log's); neither: the nominal world. ``compliance`` (the servos'
+    margin, slope and punch) and ``hook`` (the U's shape): None, the defaults.
     """
     if seed is not None and perturbation is None:
         perturbation = draw(seed, scene_rungs(scenario.rungs))
-    servo = ServoModel(model.stall_torque_nm, realistic=realistic)
-    scene = scene_for(model, servo, scenario.rungs, perturbation)
+    servo = ServoModel(
+        model.stall_torque_nm, compliance=compliance or Compliance(), realistic=realistic
+    )
+    scene = scene_for(model, servo, scenario.rungs, perturbation, hook)
     backend = SimBackend(scene)
     z0 = settle_hanging(backend, settle_s)
     fall = FallDetector(backend, z0)

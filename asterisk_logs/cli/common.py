@@ -99,6 +99,35 @@ def add_set_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+#: What ``--sim`` sets (recorder/backends.py BACKEND_OPTIONS["sim"]; docs/simulation.md).
+SIM_HELP = (
+    "a sim backend option, repeatable: compliance_margin, compliance_slope, compliance_punch "
+    "[DX-117 counts], hook_gap_m [m] (docs/simulation.md)"
+)
+
+
+def add_sim_option(parser: argparse.ArgumentParser, help_text: str = SIM_HELP) -> None:
+    """Add ``--sim NAME=VALUE`` (repeatable options of the simulated world)."""
+    parser.add_argument("--sim", action="append", default=[], metavar="NAME=VALUE", help=help_text)
+
+
+def sim_options(items: Sequence[str]) -> dict[str, str]:
+    """``--sim NAME=VALUE`` items as options; an unknown name or a missing ``=`` is refused."""
+    from asterisk_logs.errors import ParameterError  # noqa: PLC0415
+    from recorder.backends import BACKEND_OPTIONS  # noqa: PLC0415
+
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or name not in BACKEND_OPTIONS["sim"]:
+            raise ParameterError(
+                f"--sim {item}",
+                f"give NAME=VALUE, NAME one of {', '.join(sorted(BACKEND_OPTIONS['sim']))}",
+            )
+        out[name] = value
+    return out
+
+
 def model_from_args(args: argparse.Namespace) -> RobotModel:
     """The model named by ``--geometry``, or the default."""
     path = getattr(args, "geometry", None)
@@ -203,6 +232,7 @@ def spec_from_args(args: argparse.Namespace) -> RunSpec:
         "baud": getattr(args, "baud", None),
         "bus_config": getattr(args, "bus_config", None),
         "torque_off": "true" if getattr(args, "torque_off", False) else None,
+        **sim_options(getattr(args, "sim", None) or []),
     }
     return RunSpec.from_settings(
         args.set,

@@ -23,6 +23,7 @@ from asterisk_logs.cli.common import (
     check_output,
     model_from_args,
     print_json,
+    sim_options,
     table,
     verb_parser,
 )
@@ -222,21 +223,6 @@ def _json_ready(obj: Any) -> Any:
     return obj
 
 
-def _sim_options(items: list[str]) -> dict[str, str]:
-    from recorder.backends import BACKEND_OPTIONS  # noqa: PLC0415
-
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or name not in BACKEND_OPTIONS["sim"]:
-            raise ParameterError(
-                f"--sim {item}",
-                f"give NAME=VALUE, NAME one of {', '.join(sorted(BACKEND_OPTIONS['sim']))}",
-            )
-        out[name] = value
-    return out
-
-
 def recorded_traces(
     overrides: dict[str, dict[str, str]], shared: dict[str, str], geometry: str | None
 ) -> dict[str, PaperTrace]:
@@ -285,7 +271,7 @@ def run(args: argparse.Namespace) -> int:
         traces = _from_logs(args.log)
     elif args.sim:
         model = model_from_args(args)
-        shared = _sim_options(args.sim) | ({"servo": "realistic"} if args.realistic else {})
+        shared = sim_options(args.sim) | ({"servo": "realistic"} if args.realistic else {})
         traces = recorded_traces(_overrides(args.set, model), shared, args.geometry)
     else:
         model = model_from_args(args)

@@ -11,6 +11,7 @@ from asterisk_logs.cli.common import (
     add_experiment_options,
     add_geometry_option,
     add_set_option,
+    add_sim_option,
     check_output,
     print_json,
     run_exit,
@@ -49,6 +50,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--controller", default="proposed", help="proposed, previous or module:Class")
     add_set_option(p)
+    add_sim_option(p)
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     add_experiment_options(p)
     p.add_argument("--realistic", action="store_true", help="realistic servo model (sim)")

@@ -11,6 +11,7 @@ from asterisk_logs.cli.common import (
     add_experiment_options,
     add_geometry_option,
     add_set_option,
+    add_sim_option,
     print_json,
     run_exit,
     spec_from_args,
@@ -40,6 +41,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="proposed (default), previous, package.module:Class or path/file.py:Class",
     )
     add_set_option(p)
+    add_sim_option(p)
     p.add_argument(
         "--duration",
         type=float,
@@ -60,9 +62,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk sim``."""
+    from recorder.backends import check_options, sim_settings  # noqa: PLC0415
     from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only for this verb)
 
     spec = spec_from_args(args)
+    check_options(spec)
+    compliance, hook = sim_settings(spec)
     run = spec.build()
     progress = None
     if wanted(args.no_progress):
@@ -77,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
             realistic=spec.servo == "realistic",
             seed=spec.seed,
             observers=() if progress is None else (progress,),
+            compliance=compliance,
+            hook=hook,
         )
     finally:
         if progress is not None:

@@ -66,6 +66,16 @@ def _tree(root: Path) -> dict[str, tuple[int, int]]:
 #: (argv with {log} {tmp} {file} {busy} placeholders, text the error must contain)
 CASES = [
     # tracebacks before
+    (["sim", "paper-lift", "--sim", "nope=1"], "--sim nope=1; give NAME=VALUE"),
+    (["sim", "paper-lift", "--sim", "compliance_slope=1.5"], "whole servo counts"),
+    (["record", "--scenario", "hold", "--sim", "hook_gap_m=x", "--out", "{tmp}/h.mcap"], "metres"),
+    (
+        [
+            *("record", "--backend", "dynamixel", "--port", "/dev/null"),
+            *("--sim", "hook_gap_m=0.002", "--out", "{tmp}/d.mcap"),
+        ],
+        "--sim hook_gap_m is for --backend sim",
+    ),
     (["calibrate", "--fit", "--write", "{tmp}/nodir/x.toml"], "the folder {tmp}/nodir does not"),
     (["calibrate", "--fit", "--write", "{tmp}/x.txt"], "not a .toml file"),
     (["calibrate", "--fit", "--write", "{file}.toml"], "exists; choose another --write or add"),
