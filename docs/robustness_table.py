@@ -116,15 +116,26 @@ def pass_table(rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
+#: How a stopped gait's ``gait_stop`` names its fault.
+FAULT = "gait fault: "
 #: Measured numbers in a gait fault's text ("(E 8.2 mm)", "19 mm out"), left out of its kind.
 _MEASURED = re.compile(r" \((?:E )?[-+\d.]+ mm[^)]*\)| [-+\d.]+ mm out")
 
 
-def _kind(miss: Miss) -> str:
+def _fault(row: Row) -> str | None:
+    """The fault a stopped gait named (its ``gait_stop`` after "gait fault: "), or None."""
+    stop = row.get("gait_stop")
+    if row["miss"].criterion != "gait" or not str(stop).startswith(FAULT):
+        return None
+    return str(stop).removeprefix(FAULT)
+
+
+def _kind(row: Row) -> str:
     """The failure's row: the criterion's meaning, or for a stopped gait the fault it named."""
-    if miss.criterion != "gait" or "gait fault: " not in miss.detail:
-        return CRITERIA[miss.criterion]
-    return "the gait stopped: " + _MEASURED.sub("", miss.detail.split("gait fault: ", 1)[1])
+    fault = _fault(row)
+    if fault is None:
+        return CRITERIA[row["miss"].criterion]
+    return "the gait stopped: " + _MEASURED.sub("", fault)
 
 
 def failure_table(rows: list[Row]) -> str:
@@ -147,21 +158,25 @@ def failure_table(rows: list[Row]) -> str:
         mine = [r for r in failed if r["miss"].criterion == criterion]
         by_kind: dict[str, list[Row]] = {}
         for r in mine:
-            by_kind.setdefault(_kind(r["miss"]), []).append(r)
+            by_kind.setdefault(_kind(r), []).append(r)
         for kind, group in sorted(by_kind.items(), key=lambda kv: (-len(kv[1]), kv[0])):
             kinds[kind] = group
     lines = ["| failure (first criterion missed) | climbs | which |", "|---|---|---|"]
     for kind, group in kinds.items():
-        which = "; ".join(_name(r) + _detail(r["miss"], kind) for r in group)
+        which = "; ".join(_name(r) + _detail(r, kind) for r in group)
         lines.append(f"| {kind.replace('|', '/')} | {len(group)} | {which} |")
     return "\n".join(lines)
 
 
-def _detail(miss: Miss, kind: str) -> str:
+def _detail(row: Row, kind: str) -> str:
     """What the climb measured, in brackets (nothing when its row says no more)."""
-    if miss.criterion == "gait" and "gait fault: " in miss.detail:
-        climbed = miss.detail.split(" rung(s)", 1)[0]
-        return f" ({climbed} rung{'' if climbed == '1' else 's'})" if climbed.isdigit() else ""
+    miss: Miss = row["miss"]
+    if _fault(row) is not None:
+        climbed = row.get("rungs_climbed")
+        if climbed is None:
+            return ""
+        n = int(climbed)
+        return f" ({n} rung{'' if n == 1 else 's'})"
     return "" if miss.detail == kind else f" ({miss.detail.replace('|', '/')})"
 
 
