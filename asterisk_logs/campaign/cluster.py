@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import importlib.util
 import logging
 import os
 import threading
@@ -108,8 +107,6 @@ def _client(
 def dashboard_link(client: Any, local: bool) -> str | None:
     """The dashboard's address, when the scheduler serves one (it needs bokeh): a local
     cluster's on the loopback address it listens on, an existing cluster's as it says."""
-    if importlib.util.find_spec("bokeh") is None:
-        return None
     port = client.scheduler_info().get("services", {}).get("dashboard")
     if port is None:
         return None

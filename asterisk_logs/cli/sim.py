@@ -62,11 +62,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``asterisk sim``."""
-    from recorder.backends import check_options, sim_settings  # noqa: PLC0415
+    from recorder.backends import sim_settings  # noqa: PLC0415
     from sim.experiment import simulate  # noqa: PLC0415 (MuJoCo loads only for this verb)
 
-    spec = spec_from_args(args)
-    check_options(spec)
+    spec = spec_from_args(args)  # --sim names checked here, their values by sim_settings
     compliance, hook = sim_settings(spec)
     run = spec.build()
     progress = None
