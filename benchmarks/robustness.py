@@ -36,7 +36,10 @@ from asterisk_logs.campaign.criteria import NOMINAL_TARGET, PERTURBED_TARGET, cl
 
 RUNGS = 3
 SPACINGS_MM = tuple(range(245, 351, 5))
-CONTROLLERS = ("proposed", "previous")
+#: The previous method climbs with eq. (11) as the text reads it: with the printed term (the
+#: controller "previous") leg 3 carries the robot alone at stall through phases 1-2
+#: (docs/gait.md, "The previous method in the gait").
+CONTROLLERS = ("proposed", "previous-text")
 SERVOS = ("ideal", "realistic")
 SEED_SPACING_MM = 300
 

@@ -21,8 +21,8 @@ BEGIN, END = "<!-- results: paper-lift -->", "<!-- /results -->"
 #: column title -> the sim arguments of that controller.
 COLUMNS = {
     "proposed": ["--controller", "proposed"],
-    "previous (e_z3, default)": ["--controller", "previous"],
-    "previous (printed, `balance_load=0`)": ["--controller", "previous", "--set", "balance_load=0"],
+    "previous (eq. 11 printed, default)": ["--controller", "previous"],
+    "previous-text (e_z3)": ["--controller", "previous-text"],
 }
 PAPER = {
     "fell": "no",

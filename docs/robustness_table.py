@@ -38,7 +38,7 @@ from asterisk_logs.errors import AsteriskError
 PAGE = Path(__file__).resolve().parent / "gait.md"
 BEGIN, END = "<!-- results: robustness -->", "<!-- /results -->"
 #: The built-in controllers and servo laws first, in this order (others follow as found).
-ORDER = {"proposed": 0, "previous": 1, "ideal": 0, "realistic": 1}
+ORDER = {"proposed": 0, "previous-text": 1, "previous": 2, "ideal": 0, "realistic": 1}
 
 Row = dict[str, Any]
 

@@ -24,26 +24,35 @@ from asterisk_logs.cli import main
 
 DATA = Path(__file__).resolve().parent / "data" / "golden"
 
+#: Parameters whose defaults changed after the golden files were written, set to the values
+#: those runs had (the calibrated start_ramp; the previous method's text reading of eq. (11)).
+LEGACY = ["--set", "start_ramp=0"]
+LEGACY_PREVIOUS = [*LEGACY, "--set", "balance_load=1"]
+
 #: log file -> the ``asterisk record`` arguments that wrote it (before ``--out``).
 RUNS: dict[str, list[str]] = {
     "paper-lift-proposed.mcap": [
         "record", "--scenario", "paper-lift", "--controller", "proposed", "--duration", "6",
+        *LEGACY,
     ],
     "paper-lift-previous.mcap": [
         "record", "--scenario", "paper-lift", "--controller", "previous", "--duration", "6",
+        *LEGACY_PREVIOUS,
     ],
-    "climb-1.mcap": ["record", "--scenario", "climb", "--rungs", "1"],
+    "climb-1.mcap": ["record", "--scenario", "climb", "--rungs", "1", *LEGACY],
 }  # fmt: skip
 
 #: summary file -> the ``asterisk sim`` arguments that print it.
 SUMMARIES: dict[str, list[str]] = {
-    "sim-paper-lift-proposed.json": ["sim", "paper-lift", "--controller", "proposed"],
-    "sim-paper-lift-previous.json": ["sim", "paper-lift", "--controller", "previous"],
-    "sim-paper-lift-realistic-K1z.json": [
-        "sim", "paper-lift", "--realistic", "--set", "K1z=0.3", "--duration", "6",
+    "sim-paper-lift-proposed.json": ["sim", "paper-lift", "--controller", "proposed", *LEGACY],
+    "sim-paper-lift-previous.json": [
+        "sim", "paper-lift", "--controller", "previous", *LEGACY_PREVIOUS,
     ],
-    "sim-hold-seed.json": ["sim", "hold", "--duration", "1", "--seed", "3"],
-    "sim-climb-1.json": ["sim", "climb", "--rungs", "1"],
+    "sim-paper-lift-realistic-K1z.json": [
+        "sim", "paper-lift", "--realistic", "--set", "K1z=0.3", "--duration", "6", *LEGACY,
+    ],
+    "sim-hold-seed.json": ["sim", "hold", "--duration", "1", "--seed", "3", *LEGACY],
+    "sim-climb-1.json": ["sim", "climb", "--rungs", "1", *LEGACY],
 }  # fmt: skip
 
 #: Summaries of a perturbed world, whose contacts amplify the last bits of a float: between

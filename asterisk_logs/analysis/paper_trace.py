@@ -36,6 +36,9 @@ __all__ = [
 
 #: The two methods the paper compares: IV-D (proposed) and IV-E (previous).
 METHODS = ("proposed", "previous")
+#: The method of IV-D or IV-E each built-in controller runs (``previous-text``: eq. (11) as
+#: the text reads it, an IV-E variant).
+METHOD_OF = {"proposed": "proposed", "previous": "previous", "previous-text": "previous"}
 
 
 class PaperLogError(AsteriskError):
@@ -85,12 +88,12 @@ class PaperTrace:
 
 
 def _method(name: str, where: str) -> str:
-    if name not in METHODS:
+    if name not in METHOD_OF:
         raise PaperLogError(
             f"{where} ran the controller {name!r}",
-            "the paper's experiments ran proposed (IV-D) and previous (IV-E)",
+            "the paper's experiments ran proposed (IV-D) and previous or previous-text (IV-E)",
         )
-    return name
+    return METHOD_OF[name]
 
 
 def trace_from_sim(run: SimRun) -> PaperTrace:

@@ -10,7 +10,12 @@ from asterisk_logs.controllers.base import (
     parse_overrides,
 )
 from asterisk_logs.controllers.footspace import FootSpaceController, Measurement, Update
-from asterisk_logs.controllers.previous import PreviousParams, ThreeLegController
+from asterisk_logs.controllers.previous import (
+    PreviousParams,
+    PreviousTextParams,
+    TextReadingController,
+    ThreeLegController,
+)
 from asterisk_logs.controllers.proposed import ForceDistributionController, ProposedParams
 from asterisk_logs.controllers.registry import (
     REGISTRY,
@@ -29,7 +34,9 @@ __all__ = [
     "Measurement",
     "NotBuiltinError",
     "PreviousParams",
+    "PreviousTextParams",
     "ProposedParams",
+    "TextReadingController",
     "ThreeLegController",
     "Update",
     "make_controller",

@@ -2,18 +2,18 @@
 
 The upper left and right legs (1, 5) and the mid lower leg (3) support the robot; leg 3 follows
 the reference p̂_dz3 (the ideal position of the mid lower foot, moving at the reference speed);
-legs 1 and 5 hold K3 times leg 3's position error e_z3 = p_dz3 - p_z3, so that they carry K3
-times its load. The other legs are kept from pressing on the rungs (paper IV-E.1): they follow
-the body motion with zero position error (gain K_free).
+legs 1 and 5 follow eq. (11) as printed: K3 times leg 3's tracking error p̂_dz3 - p_z3. The
+other legs are kept from pressing on the rungs (paper IV-E.1): they follow the body motion with
+zero position error (gain K_free).
 
-Eq. (11) is printed with leg 3's tracking error p̂_dz3 - p_z3 in place of e_z3. The text
-around it asks for the load reading: the upper legs are controlled "to cause the same error ...
-as the position error of the mid lower leg multiplied by a ratio which determines how much
-force the upper legs support", K3 is "the ratio of forces which each leg supports", the method
-"balance[s] their loads", and in Fig. 10 "the three position errors changed equally". With the
-printed term the tracking error vanishes whenever leg 3 has caught up with its reference, and
-leg 3 then carries the robot alone (E3 = 42 mm, 10 % of the lift at stall torque, against 8 mm
-on legs 1 and 5). ``balance_load = 0`` restores the printed term (docs/simulation.md).
+The text around eq. (11) reads as if the term were leg 3's position error e_z3 = p_dz3 - p_z3:
+the upper legs are controlled "to cause the same error ... as the position error of the mid
+lower leg multiplied by a ratio which determines how much force the upper legs support", K3 is
+"the ratio of forces which each leg supports", and in Fig. 10 "the three position errors changed
+equally". With the printed term the tracking error vanishes whenever leg 3 has caught up with
+its reference, and leg 3 then carries the robot alone, which is what Fig. 10's magnitudes show
+(docs/paper.md). ``previous-text`` (:class:`TextReadingController`) is the text's reading
+(``balance_load = 1``): legs 1 and 5 hold K3·e_z3 and share the load.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import FloatArray
 from asterisk_logs.lift import PREVIOUS_SPEED_M_S
 
-__all__ = ["PreviousParams", "ThreeLegController"]
+__all__ = ["PreviousParams", "PreviousTextParams", "TextReadingController", "ThreeLegController"]
 
 _PAPER = "paper IV-E.2"
 #: Supporting legs of the previous method: upper left, mid lower, upper right.
@@ -63,14 +63,14 @@ class PreviousParams(ControllerParams):
     K1x: float = param(0.1, "1", "paper IV-E.1 (x by eq. (8)); value of IV-D", GAIN_RANGE)
     K_free: float = param(0.5, "1", "ours: docs/controllers.md#k_free", GAIN_RANGE)
     r: float = param(0.020, "m", "paper IV-D; only for the f_m record of eq. (5)", R_RANGE_M)
-    balance_load: bool = switch(True, "our reading of IV-E.1: docs/controllers.md#balance_load")
+    balance_load: bool = switch(False, "eq. (11) as printed: docs/controllers.md#balance_load")
 
     j1_hold: bool = j1_hold_param()
     start_ramp: float = start_ramp_param()
 
-    #: Logs recorded before ``balance_load`` and ``j1_hold`` existed ran the printed term and
-    #: the free 3-D IK.
-    legacy: ClassVar[dict[str, float]] = {"balance_load": 0.0, "j1_hold": 0.0}
+    #: Logs recorded before ``balance_load``, ``j1_hold`` and ``start_ramp`` existed ran the
+    #: printed term, the free 3-D IK and a step start.
+    legacy: ClassVar[dict[str, float]] = {"balance_load": 0.0, "j1_hold": 0.0, "start_ramp": 0.0}
 
 
 class ThreeLegController(FootSpaceController):
@@ -128,3 +128,24 @@ class ThreeLegController(FootSpaceController):
             e_zsum=e_zsum,
             p_ave=np.stack((ave_x, ave_z), axis=-1),
         )
+
+
+@dataclass(frozen=True)
+class PreviousTextParams(PreviousParams):
+    """The previous method's parameters with eq. (11) read as the text describes it."""
+
+    balance_load: bool = switch(True, "paper IV-E.1's text: docs/controllers.md#balance_load")
+
+    #: Logs of this variant always carry ``balance_load``.
+    legacy: ClassVar[dict[str, float]] = {"j1_hold": 0.0, "start_ramp": 0.0}
+
+
+class TextReadingController(ThreeLegController):
+    """The previous method with legs 1 and 5 holding K3·e_z3, leg 3's load (the text of IV-E.1
+    and Fig. 10's "the three position errors changed equally"), not the printed tracking error."""
+
+    name: ClassVar[str] = "previous-text"
+    params_type: ClassVar[type[PreviousParams]] = PreviousTextParams
+
+    def __init__(self, model: RobotModel, params: PreviousParams | None = None) -> None:
+        super().__init__(model, params or PreviousTextParams())

@@ -40,9 +40,9 @@ def j1_hold_param() -> Any:
 
 def start_ramp_param() -> Any:
     """The ``start_ramp`` field of both controllers' parameters
-    (:attr:`asterisk_logs.controllers.footspace.FootSpaceController.start_ramp`); 0, the
-    default, is the step every log before it ran."""
-    return param(0.0, "samples", "ours: docs/controllers.md#start_ramp", (0.0, 10_000.0))
+    (:attr:`asterisk_logs.controllers.footspace.FootSpaceController.start_ramp`): 50 samples,
+    calibrated against the paper's experiment; 0 (a step) is what logs before it ran."""
+    return param(50.0, "samples", "calibrated: docs/controllers.md#start_ramp", (0.0, 10_000.0))
 
 
 #: x_fallback: legs whose s_dx·sign(f_x) is within this of their group's best also support x.
@@ -73,13 +73,14 @@ class ProposedParams(ControllerParams):
     j1_hold: bool = j1_hold_param()
     start_ramp: float = start_ramp_param()
 
-    #: Logs recorded before ``x_limit``, ``d_ramp``, ``x_follow`` and ``j1_hold`` existed ran
-    #: eqs. (8)/(9) as printed and the free 3-D IK.
+    #: Logs recorded before ``x_limit``, ``d_ramp``, ``x_follow``, ``j1_hold`` and
+    #: ``start_ramp`` existed ran eqs. (8)/(9) as printed, the free 3-D IK and a step start.
     legacy: ClassVar[dict[str, float]] = {
         "x_limit": 0.0,
         "d_ramp": 0.0,
         "x_follow": 0.0,
         "j1_hold": 0.0,
+        "start_ramp": 0.0,
     }
 
     def __post_init__(self) -> None:

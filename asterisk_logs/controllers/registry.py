@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from asterisk_logs.controllers.base import Controller, ControllerParams
-from asterisk_logs.controllers.previous import ThreeLegController
+from asterisk_logs.controllers.previous import TextReadingController, ThreeLegController
 from asterisk_logs.controllers.proposed import ForceDistributionController
 from asterisk_logs.errors import RegistryError
 from asterisk_logs.geometry import RobotModel
@@ -27,9 +27,10 @@ __all__ = ["REGISTRY", "NotBuiltinError", "make_controller", "params_type_of", "
 REGISTRY: dict[str, type[Any]] = {
     ForceDistributionController.name: ForceDistributionController,
     ThreeLegController.name: ThreeLegController,
+    TextReadingController.name: TextReadingController,
 }
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_HINT = "use proposed, previous, package.module:Class or path/to/file.py:Class"
+_HINT = "use proposed, previous, previous-text, package.module:Class or path/to/file.py:Class"
 
 
 class NotBuiltinError(RegistryError):

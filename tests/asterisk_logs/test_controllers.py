@@ -313,7 +313,7 @@ def test_proposed_supporting_legs_at_the_start_of_the_lift() -> None:
 @pytest.mark.parametrize("balance_load", [1.0, 0.0])
 def test_previous_method_follows_eq10_and_eq11(balance_load: float) -> None:
     """Eq. (10) for leg 3; eq. (11) for legs 1, 5 with leg 3's load error e_z3 (the text's
-    reading, the default) or its tracking error p̂_dz3 - p_z3 (as printed)."""
+    reading, previous-text) or its tracking error p̂_dz3 - p_z3 (as printed, the default)."""
     ctl = ThreeLegController(MODEL, PreviousParams(balance_load=balance_load))
     ctl.reset(Q0)
     rng = np.random.default_rng(5)
@@ -334,6 +334,9 @@ def test_previous_method_follows_eq10_and_eq11(balance_load: float) -> None:
 
 
 def test_previous_method_reading_is_validated() -> None:
-    assert PreviousParams().balance_load == 1.0 and PreviousParams.legacy["balance_load"] == 0.0
+    assert PreviousParams().balance_load == 0.0 and PreviousParams.legacy["balance_load"] == 0.0
+    text = make_controller("previous-text", MODEL)
+    assert isinstance(text, ThreeLegController) and text.p.balance_load
+    assert type(text.params) is not PreviousParams
     with pytest.raises(ParameterError, match="balance_load"):
         make_controller("previous", MODEL, {"balance_load": "0.5"})

@@ -76,12 +76,12 @@ def test_the_climb_is_deterministic(model: RobotModel, two_rungs: SimRun) -> Non
 ROBUST_CLIMBS = [
     ("proposed", 0.25, False, None),
     ("proposed", 0.30, False, None),
-    ("previous", 0.25, False, None),
-    ("previous", 0.30, False, None),
+    ("previous-text", 0.25, False, None),
+    ("previous-text", 0.30, False, None),
     ("proposed", 0.285, True, None),
-    ("previous", 0.27, True, None),
+    ("previous-text", 0.27, True, None),
     ("proposed", 0.30, True, 8),
-    ("previous", 0.30, True, 5),
+    ("previous-text", 0.30, True, 5),
 ]
 
 
@@ -101,10 +101,11 @@ def test_three_rungs(
 
 @pytest.mark.slow
 def test_the_printed_eq11_saturates_the_mid_lower_leg(model: RobotModel) -> None:
-    """The previous method with eq. (11)'s printed tracking-error term (balance_load = 0)
-    leaves leg 3 carrying the robot after each lift: the gait still climbs, but leg 3's J3
-    is at stall torque for more than 10 % of the climb (docs/simulation.md)."""
-    s = _climb(model, "previous", 3, overrides={"balance_load": "0"}).summary
+    """The previous method with eq. (11)'s printed tracking-error term (its default) leaves
+    leg 3 carrying the robot after each lift: the gait still climbs, but leg 3's J3 is at
+    stall torque for more than 10 % of the climb (docs/gait.md); the text's reading
+    (previous-text) shares the load and climbs with no servo at stall."""
+    s = _climb(model, "previous", 3).summary
     _criteria(s, 3, 0.3)
     assert s["saturated_servo_max_fraction"] > 0.10
 
