@@ -1,8 +1,8 @@
-"""Measure the paper's lift (IV-D, IV-E) again and print, or write, its table in
-docs/simulation.md ("Reproduction of IV-D / IV-E").
+"""Measure the paper's lift (IV-D, IV-E) again and print, or write, its tables in
+docs/simulation.md ("Reproduction of IV-D / IV-E" and "The position error as a force signal").
 
-    python docs/results.py           # print the table (about 20 s)
-    python docs/results.py --write   # replace it between the page's results markers
+    python docs/results.py           # print the tables (about 20 s)
+    python docs/results.py --write   # replace them between the page's results markers
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from typing import Any
 
 PAGE = Path(__file__).resolve().parent / "simulation.md"
 BEGIN, END = "<!-- results: paper-lift -->", "<!-- /results -->"
+PROXY_BEGIN = "<!-- results: force-proxy -->"
 #: column title -> the sim arguments of that controller.
 COLUMNS = {
     "proposed": ["--controller", "proposed"],
@@ -69,11 +70,27 @@ def _cells(ideal: dict[str, Any], real: dict[str, Any]) -> dict[str, str]:
     }
 
 
-def table() -> str:
-    """The results table, measured now (ideal / realistic servos in each cell)."""
-    columns = {
-        title: _cells(_sim(args), _sim([*args, "--realistic"])) for title, args in COLUMNS.items()
-    }
+#: Rows of the force-proxy table: (title, method, servo, force_proxy key).
+PROXY_ROWS = (
+    ("Jacobian RMS error [N], proposed, ideal", "proposed", "ideal", "jacobian_rms_N"),
+    ("Jacobian R², proposed, ideal", "proposed", "ideal", "jacobian_r2"),
+    ("Jacobian RMS error [N], proposed, realistic", "proposed", "realistic", "jacobian_rms_N"),
+    ("Jacobian R², proposed, realistic", "proposed", "realistic", "jacobian_r2"),
+    ("e_z R² (vs true F_z), proposed, ideal", "proposed", "ideal", "ez_r2"),
+    ("Jacobian RMS error [N], previous, ideal", "previous", "ideal", "jacobian_rms_N"),
+    ("Jacobian R², previous, ideal", "previous", "ideal", "jacobian_r2"),
+    ("Jacobian R², previous, realistic", "previous", "realistic", "jacobian_r2"),
+)  # fmt: skip
+
+
+def runs() -> dict[str, tuple[dict[str, Any], dict[str, Any]]]:
+    """Each column's (ideal, realistic) summaries, measured now."""
+    return {title: (_sim(args), _sim([*args, "--realistic"])) for title, args in COLUMNS.items()}
+
+
+def table(measured: dict[str, tuple[dict[str, Any], dict[str, Any]]] | None = None) -> str:
+    """The results table (ideal / realistic servos in each cell)."""
+    columns = {title: _cells(*pair) for title, pair in (measured or runs()).items()}
     lines = [
         "| quantity | paper | " + " | ".join(COLUMNS) + " |",
         "|---|---|" + "---|" * len(COLUMNS),
@@ -83,22 +100,38 @@ def table() -> str:
     return "\n".join(lines)
 
 
+def proxy_table(measured: dict[str, tuple[dict[str, Any], dict[str, Any]]]) -> str:
+    """The force-proxy table of the default proposed and previous runs, per leg."""
+    previous = next(title for title in COLUMNS if title.startswith("previous "))
+    by_method = {"proposed": measured["proposed"], "previous": measured[previous]}
+    lines = ["| leg | 0 | 1 | 2 | 3 | 4 | 5 |", "|---|---|---|---|---|---|---|"]
+    for title, method, servo, key in PROXY_ROWS:
+        summary = by_method[method][0 if servo == "ideal" else 1]
+        lines.append(
+            f"| {title} | " + " | ".join(f"{v:.2f}" for v in summary["force_proxy"][key]) + " |"
+        )
+    return "\n".join(lines)
+
+
 def main() -> int:
     """Print the table, or (``--write``) put it into docs/simulation.md."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", action="store_true", help="replace the table in the page")
     args = parser.parse_args()
-    text = table()
+    measured = runs()
+    tables = {BEGIN: table(measured), PROXY_BEGIN: proxy_table(measured)}
     if not args.write:
-        print(text)
+        print("\n\n".join(tables.values()))
         return 0
     page = PAGE.read_text()
-    pattern = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.S)
-    if not pattern.search(page):
-        print(f"error: {PAGE} has no {BEGIN} ... {END} markers", file=sys.stderr)
-        return 2
-    PAGE.write_text(pattern.sub(lambda _: f"{BEGIN}\n{text}\n{END}", page))
-    print(f"wrote the table into {PAGE}")
+    for begin, text in tables.items():
+        pattern = re.compile(re.escape(begin) + ".*?" + re.escape(END), re.S)
+        if not pattern.search(page):
+            print(f"error: {PAGE} has no {begin} ... {END} markers", file=sys.stderr)
+            return 2
+        page = pattern.sub(lambda _, b=begin, t=text: f"{b}\n{t}\n{END}", page)
+    PAGE.write_text(page)
+    print(f"wrote the tables into {PAGE}")
     return 0
 
 

@@ -251,7 +251,10 @@ class Walker:
         elif opcode == Opcode.DATA_END:
             self._data_end(pos, body)
         elif opcode in _SUMMARY_ONLY and self.data_end < 0:
+            # No writer puts one there: the framing before it is in doubt (a damaged length
+            # may have hidden a record's start, whose bytes then read as this one).
             self.problem(f"a summary record ({_name(opcode)}) in the data section at byte {pos}")
+            return False
         return True
 
     def _in_summary(self, opcode: int, pos: int) -> bool:

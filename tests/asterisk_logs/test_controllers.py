@@ -314,7 +314,7 @@ def test_proposed_supporting_legs_at_the_start_of_the_lift() -> None:
 def test_previous_method_follows_eq10_and_eq11(balance_load: float) -> None:
     """Eq. (10) for leg 3; eq. (11) for legs 1, 5 with leg 3's load error e_z3 (the text's
     reading, previous-text) or its tracking error p̂_dz3 - p_z3 (as printed, the default)."""
-    ctl = ThreeLegController(MODEL, PreviousParams(balance_load=balance_load))
+    ctl = ThreeLegController(MODEL, PreviousParams(balance_load=balance_load, start_ramp=0.0))
     ctl.reset(Q0)
     rng = np.random.default_rng(5)
     q = Q0 + rng.normal(0, 0.003, Q0.shape)

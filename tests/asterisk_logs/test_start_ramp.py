@@ -24,9 +24,11 @@ def _run(name: str, overrides: dict[str, str], qs: np.ndarray) -> list:
 def test_start_ramp_scales_the_first_corrections_and_forced_replay_agrees(name: str) -> None:
     rng = np.random.default_rng(5)
     qs = Q0 + rng.normal(0.0, 0.002, (30, 6, 3))
-    step = _run(name, {}, qs)
+    step = _run(name, {"start_ramp": "0"}, qs)
     ramp = _run(name, {"start_ramp": "10"}, qs)
-    assert _run(name, {"start_ramp": "0"}, qs)[-1].p_d.tolist() == step[-1].p_d.tolist()
+    default = _run(name, {}, qs)  # the calibrated 50 samples: still ramping at tick 29
+    assert default[-1].p_d.tolist() == _run(name, {"start_ramp": "50"}, qs)[-1].p_d.tolist()
+    assert not np.allclose(default[-1].p_d, step[-1].p_d)
     # Tick 0: p_d (the measured feet) plus a tenth of the step's correction, in x and z.
     before = np.array(step[0].p)  # reset: p_d := these feet
     for axis in (0, 2):

@@ -174,6 +174,8 @@ def test_a_log_from_before_a_parameter_existed_replays_as_recorded(
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
     # A log of another controller replayed through this one gets today's default.
     ctl = build_controller(load_inputs(lift_log.path), "previous", {})
+    assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 0.0
+    ctl = build_controller(load_inputs(lift_log.path), "previous-text", {})
     assert isinstance(ctl.params, PreviousParams) and ctl.params.balance_load == 1.0
 
 
