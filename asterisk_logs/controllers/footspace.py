@@ -85,6 +85,9 @@ class FootSpaceController:
         #: overridable numpy methods (the tests compare the two).
         self.fused = True
         self._tick = 0
+        #: Whether the last reset stepped the servos' goals (to the measured feet), so that
+        #: ``start_ramp`` ramps the corrections in; a reset onto held goals has no step.
+        self._stepped = True
         self._state: ControllerState | None = None
 
     @property
@@ -104,7 +107,8 @@ class FootSpaceController:
         """Start from the measured posture: commanded foot positions := measured ones.
 
         ``q_commanded``: take over from servos already holding these goals (a gait switching
-        the controller on mid-run): p_d := their foot positions, so the legs keep their load.
+        the controller on mid-run): p_d := their foot positions, so the legs keep their load;
+        the goals do not step, so ``start_ramp`` does not apply.
         """
         q = np.asarray(q_measured, dtype=np.float64)
         p = self._k.forward(q)
@@ -115,6 +119,7 @@ class FootSpaceController:
         self._p_x0 = []  # the first step's measured feet
         self._z_ref = self.initial_reference(p)
         self._tick = 0
+        self._stepped = q_commanded is None
         self._state = None
 
     def initial_reference(self, p: FloatArray) -> float:
@@ -134,9 +139,10 @@ class FootSpaceController:
 
     @property
     def start_ramp(self) -> float:
-        """Samples over which the commands' corrections ramp in after a reset (parameter
-        ``start_ramp``; 0: the full correction from the first sample)."""
-        return float(getattr(self.params, "start_ramp", 0.0))
+        """Samples over which the commands' corrections ramp in after a reset that stepped the
+        servos' goals to the measured feet (parameter ``start_ramp``; 0: the full correction
+        from the first sample). A reset onto held goals (``q_commanded``) does not ramp."""
+        return float(getattr(self.params, "start_ramp", 0.0)) if self._stepped else 0.0
 
     def restore(self, state: ControllerState, start: ControllerState | None = None) -> None:
         """Continue as if ``state`` had been the last step (forced replay).

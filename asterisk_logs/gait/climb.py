@@ -355,7 +355,9 @@ class ClimbGait:
     # ------------------------------------------------------------ phase 5
     def _lift_step(self, q: FloatArray) -> FloatArray:
         k = self.cycle.lift_tick  # samples of the wrapped controller in this lift
-        if k == 0:  # it takes over from servos holding the gait's last goals
+        if k == 0 and self.cycle.tick == 0:  # the climb's start: hanging, as the paper-lift
+            self.inner.reset(q)
+        elif k == 0:  # it takes over from servos holding the gait's last goals
             self.inner.reset(q, np.array(self.cycle.q_cmd).reshape(N_LEGS, 3))
         self.cycle.lift_tick += 1
         sched = self.lift_schedule

@@ -48,3 +48,22 @@ def test_start_ramp_scales_the_first_corrections_and_forced_replay_agrees(name: 
 def test_start_ramp_is_refused_outside_its_range() -> None:
     with pytest.raises(ParameterError, match="start_ramp"):
         make_controller("proposed", MODEL, {"start_ramp": "-1"})
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_reset_onto_held_goals_does_not_ramp(name: str) -> None:
+    """A gait switching the controller on mid-run (reset with the goals the servos hold)
+    has no step in the goals to soften: the corrections come at full gain at once."""
+    rng = np.random.default_rng(7)
+    qs = Q0 + rng.normal(0.0, 0.002, (5, 6, 3))
+    held = qs[0] + 0.001
+
+    def first(ramp: str, goals: np.ndarray | None) -> np.ndarray:
+        ctl = make_controller(name, MODEL, {"start_ramp": ramp})
+        ctl.reset(qs[0], goals)
+        ctl.step(qs[1], 0.0)
+        return np.array(ctl.state.p_d)
+
+    np.testing.assert_array_equal(first("50", held), first("0", held))
+    # From the measured posture the goals step, and the corrections ramp in.
+    assert not np.allclose(first("50", None), first("0", None))
