@@ -16,6 +16,9 @@ of the perturbed climbs. Run it under two BLAS kernels to see that outcomes agre
     python benchmarks/robustness.py [--workers N] [--seeds 20] [--json]
     OPENBLAS_CORETYPE=Sandybridge python benchmarks/robustness.py --out sandy.json
     python benchmarks/robustness.py --compare haswell.json sandy.json [--markdown]
+
+``--compare`` also takes two campaign folders (``asterisk sweep campaigns/robustness.toml
+--out DIR``, one per kernel), judged from their catalogues by the same criteria.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from asterisk_logs.campaign.catalogue import missing, read_catalogue
 from asterisk_logs.campaign.criteria import NOMINAL_TARGET, PERTURBED_TARGET, climb_miss
 
 RUNGS = 3
@@ -158,6 +162,33 @@ def markdown(runs: dict[str, list[dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+def load_run(path: Path) -> dict[str, Any]:
+    """A run to compare: an ``--out`` JSON file, or a campaign folder's climbs and kernel."""
+    if not path.is_dir():
+        run: dict[str, Any] = json.loads(path.read_text())
+        return run
+    env = json.loads((path / "environment.json").read_text())
+    climbs = []
+    for record in read_catalogue(path).to_dict(orient="records"):
+        row = {str(k): (None if missing(v) else v) for k, v in record.items()}
+        if row.get("scenario") != "climb":
+            continue
+        spacing_mm = float(row["l_mm"])
+        miss = climb_miss(row, spacing_mm / 1000.0, int(row["rungs"]))
+        seed = row.get("seed")
+        climbs.append(
+            {
+                "controller": row["controller"],
+                "servo": row["servo"],
+                "l_mm": spacing_mm,
+                "seed": None if seed is None else int(seed),
+                "reason": None if miss is None else miss.detail,
+                "rtf": row.get("rtf"),
+            }
+        )
+    return {"kernel": env.get("OPENBLAS_CORETYPE") or "default", "climbs": climbs}
+
+
 def compare(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> list[str]:
     """Climbs whose verdict differs between two runs of the benchmark."""
 
@@ -181,14 +212,16 @@ def main() -> int:
     p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS)
     p.add_argument("--servos", nargs="+", default=list(SERVOS), choices=SERVOS)
     p.add_argument("--out", type=Path, help="write every climb's result as JSON")
-    p.add_argument("--compare", type=Path, nargs=2, metavar="JSON", help="compare two --out")
+    p.add_argument(
+        "--compare", type=Path, nargs=2, metavar="RUN", help="compare two --out or campaign folders"
+    )
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument(
         "--markdown", action="store_true", help="with --compare: print the docs' table of both"
     )
     args = p.parse_args()
     if args.compare:
-        runs = [json.loads(f.read_text()) for f in args.compare]
+        runs = [load_run(f) for f in args.compare]
         if args.markdown:
             kernels = [r["kernel"] for r in runs]
             names = kernels if len(set(kernels)) == len(kernels) else [f.stem for f in args.compare]

@@ -137,6 +137,41 @@ def test_the_criteria_are_the_robustness_benchmarks(table: ModuleType) -> None:
     assert sum(climb_miss(r, r["l_mm"] / 1000.0, 3) is None for r in done) == 12
 
 
+def test_the_benchmark_compares_two_campaign_folders(tmp_path: Path) -> None:
+    """``benchmarks/robustness.py --compare A B`` over two campaigns (one per BLAS kernel):
+    the climbs and verdicts read from each catalogue, the kernel from its environment."""
+    import json  # noqa: PLC0415
+
+    from asterisk_logs.campaign.catalogue import write_environment  # noqa: PLC0415
+
+    bench = _load(ROOT / "benchmarks" / "robustness.py", "robustness_benchmark")
+    folders = []
+    fell = _climb("proposed", "ideal", 300, fell=True)  # it passed on the other kernel
+    other = [fell if r["run_id"] == fell["run_id"] else r for r in ROWS]
+    for kernel, rows in (("Haswell", ROWS), ("Sandybridge", other)):
+        folder = tmp_path / kernel
+        folder.mkdir()
+        write_catalogue(folder, rows)
+        write_environment(folder, {"OPENBLAS_CORETYPE": kernel})
+        folders.append(folder)
+    a, b = (bench.load_run(f) for f in folders)
+    assert (a["kernel"], b["kernel"]) == ("Haswell", "Sandybridge")
+    climbs = [r for r in ROWS if r.get("scenario") == "climb"]
+    assert len(a["climbs"]) == len(climbs)
+    for got, row in zip(a["climbs"], climbs, strict=True):
+        miss = climb_miss(row, row["l_mm"] / 1000.0, 3)
+        assert got["reason"] == (None if miss is None else miss.detail)
+        assert (got["controller"], got["servo"], got["seed"]) == (
+            row["controller"],
+            row["servo"],
+            row["seed"],
+        )
+    diff = bench.compare(a["climbs"], b["climbs"])
+    assert len(diff) == 1 and diff[0].startswith("('proposed', 'ideal', 300.0, None): pass vs fell")
+    (tmp_path / "a.json").write_text(json.dumps(a))
+    assert bench.load_run(tmp_path / "a.json") == a
+
+
 def test_write_replaces_only_the_marked_text(
     table: ModuleType, campaign: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
