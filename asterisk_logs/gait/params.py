@@ -66,6 +66,10 @@ class GaitParams(ControllerParams):
     caught_error: float = param(0.008, "m", MOVE + "error that means a hook is caught or struck")
     overshoot: float = param(0.015, "m", MOVE + "approach this far past the rung estimate")
     seat_depth: float = param(0.007, "m", MOVE + "contact farther out is a prong's tip")
+    seat_wiggle: float = param(
+        0.0, "m", MOVE + "prove a seat this far across the U each way (0.0055); 0: off"
+    )
+    seat_hold: float = param(0.001, "m", MOVE + "the press a proven seat keeps on both sides")
     search_step: float = param(0.0035, "m", MOVE + "lateral step between approach tries")
     tries: float = param(15, "1", MOVE + "approach tries before the gait stops")
     unload_gain: float = param(0.2, "1", MOVE + "per sample, command -> measured foot")
@@ -104,6 +108,8 @@ class GaitParams(ControllerParams):
                 "give squeeze_error 0 (off) or at least release_error (a relieved leg lets its "
                 "load go down to release_error)",
             )
+        if self.seat_wiggle < 0:
+            raise ParameterError(f"seat_wiggle = {self.seat_wiggle}", "give >= 0 (0: off)")
         if self.seat_travel < 0 or self.free_travel < 0 or self.squeeze_error < 0:
             raise ParameterError(
                 f"seat_travel {self.seat_travel} m, free_travel {self.free_travel} m, "

@@ -187,6 +187,7 @@ class Planner:
         self.move.tries = 0
         self.move.shift = 1.0
         self.move.press = 0
+        self.move.wiggle = 0
         self.move.retract = False
         self.cycle.rung[leg] += self.rungs_up(leg)
         self.cycle.role[leg] = LegRole.APPROACH

@@ -131,3 +131,11 @@ class Move:
     tries: int = 0
     shift: float = 1.0
     retract: bool = False
+    #: Approach, proving a seat across the U (``seat_wiggle``): the stage (0: none; 1, 3: out
+    #: to one side, then the other; 2, 4: back; -1: done), the command's offset across and
+    #: the command at the centre [m], the least press (error against the approach) on each
+    #: side [m].
+    wiggle: int = 0
+    wiggle_at: float = 0.0
+    wiggle_centre: Point = (0.0, 0.0)
+    held: list[float] = field(default_factory=lambda: [0.0, 0.0])

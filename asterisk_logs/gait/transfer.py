@@ -214,7 +214,9 @@ class LegTransfer:
         """Guarded move onto the rung; a prong striking it, or no contact, is retried aside.
 
         Seated: the error against the approach rises by ``seat_error`` within ``seat_depth`` of
-        the rung estimate (the U's base met the rung). A rung met off-centre slides along a
+        the rung estimate (the U's base met the rung), holds while pressing on, and holds while
+        the command moves across the U to either side (:meth:`_wiggle_tick`; a rung beside a
+        prong or jammed in the mouth lets it go on one side). A rung met off-centre slides along a
         prong's rounded tip into the U's mouth while the leg pushes on (the servo's compliance
         lets the hook move aside). A tip that stands on the rung (the error against the
         approach reaches ``caught_error``) ends the try, and so does a try that meets nothing:
@@ -244,42 +246,14 @@ class LegTransfer:
             self._retract_tick(leg, (tx, tz))
             return
         pressed = against - self.move.baseline
+        if self.move.wiggle and self._wiggle_tick(leg, pressed, (against, (feet_x, feet_z))):
+            return
         if pressed > g.caught_error and not self.move.press:  # a prong's tip stands on the rung
             if not self.move.tries:  # the tip pushed the foot across, towards the rung's side
                 self.move.shift = -1.0 if across >= self.move.baseline_across else 1.0
             self._retry(leg, f"struck the rung with a prong {self.move.s * 1e3:.0f} mm out")
             return
-        # Contact near the rung estimate is the U's base; farther out the rung is still
-        # sliding along a prong's rounded tip into the mouth: go on pushing. A contact is
-        # proven by pressing on: the base holds firm, the outside of a prong slides off.
-        if self.move.press == 0 and pressed > g.seat_error and self.move.s <= g.seat_depth:
-            self.move.press = 1
-            self.move.press_across = across
-            self.move.press_s = self.move.s
-        elif self.move.press:
-            self.move.press += 1
-        if self.move.press > PRESS_TICKS:
-            slid = across - self.move.press_across
-            if abs(slid) > 2.0 * g.hook_play or pressed < g.seat_error + 0.001:
-                self.move.press = 0
-                self._retry(leg, f"met something that gave way ({slid * 1e3:+.1f} mm across)")
-                return
-            self.cycle.events.append(
-                f"gait: leg {leg} seated on rung {self.cycle.rung[leg]:+d} "
-                f"(try {self.move.tries + 1}, error {against * 1e3:.1f} mm, "
-                f"{-self.move.press_s * 1e3:+.1f} mm past the estimate)"
-            )
-            self.cycle.role[leg] = LegRole.STANCE
-            self.move.press = 0
-            # It holds the goals of its last command (pressed onto the rung); a hook put back
-            # on its own rung rests where it is, as it was (not pressing: no internal force).
-            self.cycle.p_d[i : i + 3] = self._tk.foot(leg, self.cycle.q_cmd)
-            self.cycle.slack[leg] = 0.0
-            if self.cycle.reseat and self.cycle.reseat[0] == leg:
-                self.cycle.reseat.pop(0)
-                self.cycle.p_d[i], self.cycle.p_d[i + 2] = feet_x, feet_z
-            else:
-                self.cycle.pair_at += 1
+        if self._press_tick(leg, pressed, (against, across), (feet_x, feet_z)):
             return
         s_next = self.move.s - self.approach_step
         point = self.plan.hook_point(leg, self.move.aim, s_next)
@@ -289,6 +263,106 @@ class LegTransfer:
         self.move.s = s_next
         self.cycle.set_foot(leg, point)
         self.move.approach_dir = self.plan.posture_support(leg, point)
+
+    def _press_tick(self, leg: int, pressed: float, error: Point, foot: Point) -> bool:
+        """The press that proves a contact, then the proof across the U (or the seat itself);
+        True when it took the sample. ``error``: (against, across) the approach [m]."""
+        g = self.gait
+        i = 3 * leg
+        against, across = error
+        # Contact near the rung estimate is the U's base; farther out the rung is still
+        # sliding along a prong's rounded tip into the mouth: go on pushing. A contact is
+        # proven by pressing on: the base holds firm, the outside of a prong slides off.
+        if self.move.press == 0 and pressed > g.seat_error and self.move.s <= g.seat_depth:
+            self.move.press = 1
+            self.move.press_across = across
+            self.move.press_s = self.move.s
+        elif self.move.press:
+            self.move.press += 1
+        if self.move.press <= PRESS_TICKS:
+            return False
+        slid = across - self.move.press_across
+        self.move.press = 0
+        if abs(slid) > 2.0 * g.hook_play or pressed < g.seat_error + 0.001:
+            self._retry(leg, f"met something that gave way ({slid * 1e3:+.1f} mm across)")
+        elif g.seat_wiggle > 0:  # prove it across the U first
+            self.move.wiggle = 1
+            self.move.wiggle_at = 0.0
+            self.move.held = [pressed, pressed]
+            self.move.wiggle_centre = (self.cycle.p_d[i], self.cycle.p_d[i + 2])
+        else:
+            self._seated(leg, against, foot)
+        return True
+
+    def _seated(self, leg: int, against: float, foot: Point) -> None:
+        """The hook holds its rung: the leg is in stance."""
+        g = self.gait
+        i = 3 * leg
+        held = ", held {:.1f}/{:.1f} mm across".format(*(1e3 * f for f in self.move.held))
+        self.cycle.events.append(
+            f"gait: leg {leg} seated on rung {self.cycle.rung[leg]:+d} "
+            f"(try {self.move.tries + 1}, error {against * 1e3:.1f} mm, "
+            f"{-self.move.press_s * 1e3:+.1f} mm past the estimate"
+            f"{held if g.seat_wiggle > 0 else ''})"
+        )
+        self.cycle.role[leg] = LegRole.STANCE
+        self.move.press = 0
+        self.move.wiggle = 0
+        # It holds the goals of its last command (pressed onto the rung); a hook put back
+        # on its own rung rests where it is, as it was (not pressing: no internal force).
+        self.cycle.p_d[i : i + 3] = self._tk.foot(leg, self.cycle.q_cmd)
+        self.cycle.slack[leg] = 0.0
+        if self.cycle.reseat and self.cycle.reseat[0] == leg:
+            self.cycle.reseat.pop(0)
+            self.cycle.p_d[i], self.cycle.p_d[i + 2] = foot
+        else:
+            self.cycle.pair_at += 1
+
+    def _wiggle_tick(self, leg: int, pressed: float, seat: tuple[float, Point]) -> bool:
+        """One sample of a seat's proof across the U; True when it took the sample.
+
+        The command moves across the U (in the leg plane) at the approach speed,
+        ``seat_wiggle`` to one side and back, then to the other side and back, while the
+        error against the approach (``pressed``, above the try's start) is watched. A rung in
+        the U's channel holds the base wherever the hook goes within its play: the press stays.
+        A rung beside a prong, or not yet at the base (jammed in the mouth), lets the hook go
+        on along the approach on at least one side: the press is lost (below ``seat_hold``),
+        and the approach pushes on from where it is (its next contact is proven again; none
+        ends the try). Back at the centre, a press above ``caught_error`` is a prong's tip on
+        the rung (a retry); else the leg is seated (``seat``: the error against, the foot).
+        """
+        g = self.gait
+        mv = self.move
+        way = 1.0 if mv.wiggle <= 2 else -1.0
+        if mv.wiggle in {1, 3}:  # out to one side
+            side = 0 if way > 0 else 1
+            mv.held[side] = min(mv.held[side], pressed)
+            if abs(mv.wiggle_at) >= g.seat_wiggle - 1e-9:
+                mv.wiggle += 1
+            else:
+                mv.wiggle_at += way * min(self.approach_step, g.seat_wiggle - abs(mv.wiggle_at))
+        elif way * mv.wiggle_at > 0:  # back to the centre
+            mv.wiggle_at -= way * min(self.approach_step, abs(mv.wiggle_at))
+        else:
+            mv.wiggle = 3 if mv.wiggle == 2 else -1
+        cx, cz = mv.wiggle_centre
+        ax, az = mv.approach_dir
+        self.cycle.set_foot(leg, (cx - mv.wiggle_at * az, cz + mv.wiggle_at * ax))
+        if mv.wiggle != -1:
+            return True
+        mv.wiggle = 0
+        if min(mv.held) < g.seat_hold:
+            self.cycle.events.append(
+                "gait: leg {} lost its press across the U ({:.1f}/{:.1f} mm): pushes on".format(
+                    leg, *(1e3 * h for h in mv.held)
+                )
+            )
+            return False
+        if pressed > g.caught_error:
+            self._retry(leg, f"stands a prong on the rung (error {pressed * 1e3:.1f} mm)")
+        else:
+            self._seated(leg, *seat)
+        return True
 
     def _retract_tick(self, leg: int, across: Point) -> None:
         """Back off the rung, then start the next try ``search_step`` aside (or stop)."""

@@ -1,0 +1,104 @@
+"""The approach's proof of a seat across the U (``seat_wiggle``, docs/gait.md#moving-a-leg):
+a rung in the U's channel holds the press on both sides, a rung beside a prong lets it go on
+one side, and such a seat is refused (the approach pushes on). Off by default (0)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from asterisk_logs.analysis.lift import lift_postures
+from asterisk_logs.controllers import make_controller
+from asterisk_logs.gait.climb import ROLES, ClimbGait, GaitParams
+from asterisk_logs.gait.params import PRESS_TICKS
+from asterisk_logs.geometry import RobotModel
+from asterisk_logs.phases import GaitPhase, LegRole
+
+LEG = 2
+#: The proof's travel each way across the U [m]: the play (2.5 mm) and 3 mm more.
+WIGGLE = 0.0055
+
+
+def _pressed(model: RobotModel, **gait: float) -> tuple[ClimbGait, np.ndarray]:
+    """Phase 1, leg 2 put back on its rung: its approach pressed 5 mm onto the U's base, the
+    press proof about to pass. Returns the gait and the measured posture (the servos hold)."""
+    gait = {"seat_travel": 0.0, "seat_wiggle": WIGGLE} | gait  # no phase-1 presses first
+    g = ClimbGait(make_controller("proposed", model), GaitParams().with_overrides(gait))
+    q1 = lift_postures(model, 2).q[1]
+    g.reset(q1)
+    g.step(q1)
+    g.cycle.enter(GaitPhase.HOLD)
+    g.step(q1)
+    feet, support = g._tk.forward(q1.ravel().tolist())
+    i = 3 * LEG
+    sx, sz = support[2 * LEG], support[2 * LEG + 1]
+    g.cycle.reseat = [LEG]
+    g.cycle.role[LEG] = LegRole.APPROACH
+    g.move.approach_dir = (sx, sz)
+    g.move.aim = g.move.rung_point = (feet[i], feet[i + 2])
+    g.move.sub_tick, g.move.s, g.move.baseline, g.move.press = 100, 0.0, 0.0, PRESS_TICKS
+    g.cycle.p_d[i] = feet[i] - 0.005 * sx
+    g.cycle.p_d[i + 2] = feet[i + 2] - 0.005 * sz
+    g.move.press_across = 0.0
+    g.cycle.q_cmd, _ = g._tk.inverse(list(g.cycle.p_d), g.cycle.q_cmd[0::3])
+    return g, q1
+
+
+def _run(
+    g: ClimbGait, measured: Callable[[ClimbGait], np.ndarray], ticks: int
+) -> tuple[list[str], list[float]]:
+    """Steps with the posture ``measured`` gives; the events and the command's offsets
+    across the approach (in the leg plane) from where the press left it."""
+    i = 3 * LEG
+    ax, az = g.move.approach_dir
+    x0, z0 = g.cycle.p_d[i], g.cycle.p_d[i + 2]
+    events: list[str] = []
+    offsets: list[float] = []
+    for _ in range(ticks):
+        g.step(measured(g))
+        events += g.drain_events()
+        offsets.append((g.cycle.p_d[i] - x0) * -az + (g.cycle.p_d[i + 2] - z0) * ax)
+        if g.cycle.role[LEG] != LegRole.APPROACH:
+            break
+    return events, offsets
+
+
+def test_a_rung_in_the_u_holds_the_press_on_both_sides(model: RobotModel) -> None:
+    """The rung holds the hook wherever its command goes (the measured posture stays): the
+    command goes seat_wiggle across each way, and the leg is seated, resting where it is."""
+    g, q1 = _pressed(model)
+    feet, _ = g._tk.forward(q1.ravel().tolist())
+    events, offsets = _run(g, lambda _: q1, 80)
+    w = g.gait.seat_wiggle
+    assert any(f"leg {LEG} seated on rung -1" in e and "held 5.0/5.0 mm" in e for e in events)
+    assert g.cycle.role[LEG] == ROLES.index("stance") and g.cycle.reseat == []
+    assert abs(max(offsets) - w) < 1e-6 and abs(min(offsets) + w) < 1e-6
+    i = 3 * LEG
+    assert math.hypot(g.cycle.p_d[i] - feet[i], g.cycle.p_d[i + 2] - feet[i + 2]) < 0.001
+
+
+def test_a_rung_beside_a_prong_loses_the_press_on_one_side(model: RobotModel) -> None:
+    """Moving away from a rung that rests on a prong's outside, the hook follows its command
+    (the measured posture is the last command): the seat is refused and the approach pushes
+    on past the contact instead."""
+    g, q1 = _pressed(model)
+    s0 = g.move.s
+
+    def measured(gait: ClimbGait) -> np.ndarray:
+        free = gait.move.wiggle >= 3  # the far side: nothing holds the hook
+        return np.array(gait.cycle.q_cmd).reshape(q1.shape) if free else q1
+
+    events, _ = _run(g, measured, 40)
+    assert any(f"leg {LEG} lost its press across the U" in e for e in events)
+    assert not any("seated" in e for e in events)
+    assert g.cycle.role[LEG] == ROLES.index("approach") and g.move.s < s0
+
+
+def test_without_the_proof_the_press_alone_seats(model: RobotModel) -> None:
+    """seat_wiggle = 0 (the default): seated on the first sample after the press."""
+    g, q1 = _pressed(model, seat_wiggle=0.0)
+    events, offsets = _run(g, lambda _: q1, 1)
+    assert any(f"leg {LEG} seated on rung -1" in e and "held" not in e for e in events)
+    assert offsets == [offsets[0]] and g.cycle.role[LEG] == ROLES.index("stance")
