@@ -67,7 +67,7 @@ class GaitParams(ControllerParams):
     overshoot: float = param(0.015, "m", MOVE + "approach this far past the rung estimate")
     seat_depth: float = param(0.007, "m", MOVE + "contact farther out is a prong's tip")
     seat_wiggle: float = param(
-        0.0, "m", MOVE + "prove a seat this far across the U each way (0.0055); 0: off"
+        0.0055, "m", MOVE + "prove a seat this far across the U each way; 0: off"
     )
     seat_hold: float = param(0.001, "m", MOVE + "the press a proven seat keeps on both sides")
     search_step: float = param(0.0035, "m", MOVE + "lateral step between approach tries")
@@ -91,6 +91,7 @@ class GaitParams(ControllerParams):
         "free_travel": 0.0,
         "seat_travel": 0.0,
         "squeeze_error": 0.0,
+        "seat_wiggle": 0.0,
     }
 
     def __post_init__(self) -> None:

@@ -283,7 +283,7 @@ def test_a_hook_put_back_on_its_rung_rests_where_it_seated(model: RobotModel) ->
     press, no internal force), and phase 2 follows."""
     from asterisk_logs.gait.params import PRESS_TICKS  # noqa: PLC0415
 
-    g = _holding(model, seat_travel=0.0)
+    g = _holding(model, seat_travel=0.0, seat_wiggle=0.0)  # the proof: test_gait_seat.py
     q1 = lift_postures(model, 2).q[1]
     feet, support = g._tk.forward(q1.ravel().tolist())
     g.step(q1)  # the first sample of phase 1
