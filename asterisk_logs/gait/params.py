@@ -66,9 +66,7 @@ class GaitParams(ControllerParams):
     caught_error: float = param(0.008, "m", MOVE + "error that means a hook is caught or struck")
     overshoot: float = param(0.015, "m", MOVE + "approach this far past the rung estimate")
     seat_depth: float = param(0.007, "m", MOVE + "contact farther out is a prong's tip")
-    seat_wiggle: float = param(
-        0.0055, "m", MOVE + "prove a seat this far across the U each way; 0: off"
-    )
+    seat_wiggle: float = param(0.0055, "m", MOVE + "proof of a seat: travel across the U; 0: off")
     seat_hold: float = param(0.001, "m", MOVE + "the press a proven seat keeps on both sides")
     search_step: float = param(0.0035, "m", MOVE + "lateral step between approach tries")
     tries: float = param(15, "1", MOVE + "approach tries before the gait stops")
