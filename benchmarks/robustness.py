@@ -35,8 +35,13 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from asterisk_logs.campaign.catalogue import missing, read_catalogue
-from asterisk_logs.campaign.criteria import NOMINAL_TARGET, PERTURBED_TARGET, climb_miss
+from asterisk_logs.campaign.catalogue import read_catalogue
+from asterisk_logs.campaign.criteria import (
+    NOMINAL_TARGET,
+    PERTURBED_TARGET,
+    catalogue_climbs,
+    climb_miss,
+)
 
 RUNGS = 3
 SPACINGS_MM = tuple(range(245, 351, 5))
@@ -168,24 +173,17 @@ def load_run(path: Path) -> dict[str, Any]:
         run: dict[str, Any] = json.loads(path.read_text())
         return run
     env = json.loads((path / "environment.json").read_text())
-    climbs = []
-    for record in read_catalogue(path).to_dict(orient="records"):
-        row = {str(k): (None if missing(v) else v) for k, v in record.items()}
-        if row.get("scenario") != "climb":
-            continue
-        spacing_mm = float(row["l_mm"])
-        miss = climb_miss(row, spacing_mm / 1000.0, int(row["rungs"]))
-        seed = row.get("seed")
-        climbs.append(
-            {
-                "controller": row["controller"],
-                "servo": row["servo"],
-                "l_mm": spacing_mm,
-                "seed": None if seed is None else int(seed),
-                "reason": None if miss is None else miss.detail,
-                "rtf": row.get("rtf"),
-            }
-        )
+    climbs = [
+        {
+            "controller": row["controller"],
+            "servo": row["servo"],
+            "l_mm": float(row["l_mm"]),
+            "seed": None if row.get("seed") is None else int(row["seed"]),
+            "reason": None if row["miss"] is None else row["miss"].detail,
+            "rtf": row.get("rtf"),
+        }
+        for row in catalogue_climbs(read_catalogue(path))
+    ]
     return {"kernel": env.get("OPENBLAS_CORETYPE") or "default", "climbs": climbs}
 
 

@@ -20,9 +20,10 @@ PAGE = Path(__file__).resolve().parent / "simulation.md"
 BEGIN, END = "<!-- results: paper-lift -->", "<!-- /results -->"
 PROXY_BEGIN = "<!-- results: force-proxy -->"
 #: column title -> the sim arguments of that controller.
+PREVIOUS = "previous (eq. 11 printed, default)"
 COLUMNS = {
     "proposed": ["--controller", "proposed"],
-    "previous (eq. 11 printed, default)": ["--controller", "previous"],
+    PREVIOUS: ["--controller", "previous"],
     "previous-text (e_z3)": ["--controller", "previous-text"],
 }
 PAPER = {
@@ -102,8 +103,7 @@ def table(measured: dict[str, tuple[dict[str, Any], dict[str, Any]]] | None = No
 
 def proxy_table(measured: dict[str, tuple[dict[str, Any], dict[str, Any]]]) -> str:
     """The force-proxy table of the default proposed and previous runs, per leg."""
-    previous = next(title for title in COLUMNS if title.startswith("previous "))
-    by_method = {"proposed": measured["proposed"], "previous": measured[previous]}
+    by_method = {"proposed": measured["proposed"], "previous": measured[PREVIOUS]}
     lines = ["| leg | 0 | 1 | 2 | 3 | 4 | 5 |", "|---|---|---|---|---|---|---|"]
     for title, method, servo, key in PROXY_ROWS:
         summary = by_method[method][0 if servo == "ideal" else 1]

@@ -25,13 +25,13 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from asterisk_logs.campaign.catalogue import ENVIRONMENT, missing, read_catalogue
+from asterisk_logs.campaign.catalogue import ENVIRONMENT, read_catalogue
 from asterisk_logs.campaign.criteria import (
     CRITERIA,
     NOMINAL_TARGET,
     PERTURBED_TARGET,
     Miss,
-    climb_miss,
+    catalogue_climbs,
 )
 from asterisk_logs.errors import AsteriskError
 
@@ -49,21 +49,10 @@ class TableError(Exception):
 
 def climbs(frame: pd.DataFrame) -> list[Row]:
     """The catalogue's climbs, each with its verdict (``miss``: None or a :class:`Miss`)."""
-    if "scenario" not in frame.columns:
-        raise TableError("the catalogue has no run campaign's rows (no scenario column)")
-    out = []
-    for record in frame[frame["scenario"] == "climb"].to_dict(orient="records"):
-        row = {str(k): (None if missing(v) else v) for k, v in record.items()}
-        l_mm, rungs = row.get("l_mm"), row.get("rungs")
-        if l_mm is None or rungs is None:
-            raise TableError(f"climb {row.get('run_id')} has no l_mm or rungs")
-        row["miss"] = climb_miss(row, float(l_mm) / 1000.0, int(rungs))
-        out.append(row)
-    if not out:
-        raise TableError(
-            "the catalogue has no climbs (give the folder of campaigns/robustness.toml)"
-        )
-    return out
+    try:
+        return catalogue_climbs(frame)
+    except AsteriskError as err:
+        raise TableError(str(err)) from err
 
 
 def _sorted(values: Iterable[Any]) -> list[Any]:

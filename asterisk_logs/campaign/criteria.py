@@ -13,7 +13,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from asterisk_logs.campaign.errors import CampaignError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "CRITERIA",
@@ -22,6 +27,7 @@ __all__ = [
     "RISE_TOLERANCE_M",
     "STALL_SHARE_MAX",
     "Miss",
+    "catalogue_climbs",
     "climb_miss",
 ]
 
@@ -99,3 +105,26 @@ def climb_miss(summary: Mapping[str, Any], spacing_m: float, rungs: int) -> Miss
         shown = "?" if stall is None else f"{float(stall) * 100:.1f}"
         return Miss("stall", f"a servo at stall {shown} % of ticks")
     return None
+
+
+def catalogue_climbs(frame: pd.DataFrame) -> list[dict[str, Any]]:
+    """A campaign catalogue's climbs as plain rows (a missing value is None), each with its
+    verdict under ``miss`` (None, or the first :class:`Miss`); :class:`CampaignError` when the
+    catalogue has no climbs or a climb lacks its spacing or rung count."""
+    from asterisk_logs.campaign.catalogue import missing  # noqa: PLC0415 (pandas)
+
+    if "scenario" not in frame.columns:
+        raise CampaignError("the catalogue has no run campaign's rows (no scenario column)")
+    out = []
+    for record in frame[frame["scenario"] == "climb"].to_dict(orient="records"):
+        row = {str(k): (None if missing(v) else v) for k, v in record.items()}
+        l_mm, rungs = row.get("l_mm"), row.get("rungs")
+        if l_mm is None or rungs is None:
+            raise CampaignError(f"climb {row.get('run_id')} has no l_mm or rungs")
+        row["miss"] = climb_miss(row, float(l_mm) / 1000.0, int(rungs))
+        out.append(row)
+    if not out:
+        raise CampaignError(
+            "the catalogue has no climbs (give the folder of campaigns/robustness.toml)"
+        )
+    return out

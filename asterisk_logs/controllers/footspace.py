@@ -169,6 +169,7 @@ class FootSpaceController:
         self._plane = np.asarray(state.q_cmd, dtype=np.float64)[:, 0].tolist()
         self._z_ref = float(state.z_ref)
         self._tick = int(state.tick) + 1
+        self._stepped = True  # a log's ticks count from a reset from the measured posture
         self._state = state
 
     # --------------------------------------------------------------- step

@@ -82,7 +82,7 @@ class ThreeLegController(FootSpaceController):
     lift_speed_m_s: ClassVar[float | None] = PREVIOUS_SPEED_M_S
 
     def __init__(self, model: RobotModel, params: PreviousParams | None = None) -> None:
-        super().__init__(model, params or PreviousParams())
+        super().__init__(model, params or self.params_type())
         self.p: PreviousParams = self._params  # type: ignore[assignment]
         self.support = np.zeros(6)
         self.support[list(SUPPORT_LEGS)] = 1.0
@@ -146,6 +146,3 @@ class TextReadingController(ThreeLegController):
 
     name: ClassVar[str] = "previous-text"
     params_type: ClassVar[type[PreviousParams]] = PreviousTextParams
-
-    def __init__(self, model: RobotModel, params: PreviousParams | None = None) -> None:
-        super().__init__(model, params or PreviousTextParams())

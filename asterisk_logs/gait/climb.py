@@ -355,10 +355,10 @@ class ClimbGait:
     # ------------------------------------------------------------ phase 5
     def _lift_step(self, q: FloatArray) -> FloatArray:
         k = self.cycle.lift_tick  # samples of the wrapped controller in this lift
-        if k == 0 and self.cycle.tick == 0:  # the climb's start: hanging, as the paper-lift
-            self.inner.reset(q)
-        elif k == 0:  # it takes over from servos holding the gait's last goals
-            self.inner.reset(q, np.array(self.cycle.q_cmd).reshape(N_LEGS, 3))
+        if k == 0:  # it takes over from servos holding the gait's last goals, except at the
+            # climb's start, where they hold the hanging posture (as at a paper-lift's start)
+            held = np.array(self.cycle.q_cmd).reshape(N_LEGS, 3) if self.cycle.tick else None
+            self.inner.reset(q, held)
         self.cycle.lift_tick += 1
         sched = self.lift_schedule
         d_move = sched[k] if k < len(sched) else 0.0
