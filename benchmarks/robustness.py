@@ -42,6 +42,7 @@ from asterisk_logs.campaign.criteria import (
     catalogue_climbs,
     climb_miss,
 )
+from asterisk_logs.errors import AsteriskError
 
 RUNGS = 3
 SPACINGS_MM = tuple(range(245, 351, 5))
@@ -172,7 +173,9 @@ def load_run(path: Path) -> dict[str, Any]:
     if not path.is_dir():
         run: dict[str, Any] = json.loads(path.read_text())
         return run
-    env = json.loads((path / "environment.json").read_text())
+    frame = read_catalogue(path)  # a folder without a catalogue: CampaignError
+    env_file = path / "environment.json"
+    env = json.loads(env_file.read_text()) if env_file.is_file() else {}
     climbs = [
         {
             "controller": row["controller"],
@@ -182,7 +185,7 @@ def load_run(path: Path) -> dict[str, Any]:
             "reason": None if row["miss"] is None else row["miss"].detail,
             "rtf": row.get("rtf"),
         }
-        for row in catalogue_climbs(read_catalogue(path))
+        for row in catalogue_climbs(frame)
     ]
     return {"kernel": env.get("OPENBLAS_CORETYPE") or "default", "climbs": climbs}
 
@@ -219,7 +222,15 @@ def main() -> int:
     )
     args = p.parse_args()
     if args.compare:
-        runs = [load_run(f) for f in args.compare]
+        try:
+            runs = [load_run(f) for f in args.compare]
+        except AsteriskError as err:
+            print(f"error: --compare: {err}", file=sys.stderr)
+            return 2
+        except (OSError, ValueError, KeyError) as err:
+            hint = "give two --out files of this benchmark or two campaign folders"
+            print(f"error: --compare: {err!r}; {hint}", file=sys.stderr)
+            return 2
         if args.markdown:
             kernels = [r["kernel"] for r in runs]
             names = kernels if len(set(kernels)) == len(kernels) else [f.stem for f in args.compare]

@@ -172,6 +172,32 @@ def test_the_benchmark_compares_two_campaign_folders(tmp_path: Path) -> None:
     assert bench.load_run(tmp_path / "a.json") == a
 
 
+@pytest.mark.parametrize("bad", ["empty", "broken.json"])
+def test_the_benchmark_refuses_what_it_cannot_compare(tmp_path: Path, bad: str) -> None:
+    """A folder without a catalogue, or a file that is not JSON: an error line, exit 2."""
+    import subprocess  # noqa: PLC0415
+
+    path = tmp_path / bad
+    if bad == "empty":
+        path.mkdir()
+    else:
+        path.write_text("{")
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks" / "robustness.py"),
+            "--compare",
+            str(path),
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 2 and out.stderr.startswith("error: --compare")
+    assert "Traceback" not in out.stderr
+
+
 def test_write_replaces_only_the_marked_text(
     table: ModuleType, campaign: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
