@@ -298,12 +298,13 @@ class LegTransfer:
         """The hook holds its rung: the leg is in stance."""
         g = self.gait
         i = 3 * leg
-        held = ", held {:.1f}/{:.1f} mm across".format(*(1e3 * f for f in self.move.held))
+        held = ""
+        if g.seat_wiggle > 0:
+            held = ", held {:.1f}/{:.1f} mm across".format(*(1e3 * f for f in self.move.held))
         self.cycle.events.append(
             f"gait: leg {leg} seated on rung {self.cycle.rung[leg]:+d} "
             f"(try {self.move.tries + 1}, error {against * 1e3:.1f} mm, "
-            f"{-self.move.press_s * 1e3:+.1f} mm past the estimate"
-            f"{held if g.seat_wiggle > 0 else ''})"
+            f"{-self.move.press_s * 1e3:+.1f} mm past the estimate{held})"
         )
         self.cycle.role[leg] = LegRole.STANCE
         self.move.press = 0

@@ -1,6 +1,6 @@
 """The approach's proof of a seat across the U (``seat_wiggle``, docs/gait.md#moving-a-leg):
 a rung in the U's channel holds the press on both sides, a rung beside a prong lets it go on
-one side, and such a seat is refused (the approach pushes on). Off by default (0)."""
+one side, and such a seat is refused (the approach pushes on). On by default; 0: off."""
 
 from __future__ import annotations
 
@@ -97,7 +97,8 @@ def test_a_rung_beside_a_prong_loses_the_press_on_one_side(model: RobotModel) ->
 
 
 def test_without_the_proof_the_press_alone_seats(model: RobotModel) -> None:
-    """seat_wiggle = 0 (the default): seated on the first sample after the press."""
+    """seat_wiggle = 0 (off; logs from before the proof): seated on the first sample after the
+    press."""
     g, q1 = _pressed(model, seat_wiggle=0.0)
     events, offsets = _run(g, lambda _: q1, 1)
     assert any(f"leg {LEG} seated on rung -1" in e and "held" not in e for e in events)
