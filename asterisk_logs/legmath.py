@@ -134,6 +134,20 @@ class TickKinematics:
                 support += (fz * scale, -fx * scale)
         return feet, support
 
+    def plane_y(self, leg: int, q1: float, z: float) -> float:
+        """The y [m] of the point at height ``z`` [m] in the plane of the leg with J1 at ``q1``
+        [rad]: the planar inverse keeps only a target's component in that plane, so a target
+        off it would land at another height."""
+        phi, j1_y, j1_z, _ = self._legs[leg]
+        return j1_y + (z - j1_z) * math.tan(phi + q1)
+
+    def j1_along(self, leg: int, slope: float, q1_ref: float) -> float:
+        """The J1 angle [rad] nearest ``q1_ref`` that turns the leg's J2 and J3 axes (and the
+        hook's U with them) along the line dz/dy = ``slope`` of the body plane."""
+        phi = self._legs[leg][0]
+        psi = -math.atan(slope)  # the axes run along (cos psi, -sin psi) in (y, z)
+        return psi + round((phi + q1_ref - psi) / math.pi) * math.pi - phi
+
     def inverse(self, targets: Flat, q1_ref: Flat, planar: bool = False) -> tuple[Flat, Flat]:
         """Clamped joint angles (18) for foot targets (18), and per leg reachable (6: 1.0/0.0).
 

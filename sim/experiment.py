@@ -275,8 +275,8 @@ def _climb_summary(
     scene: Scene, controller: Controller, states: list[Any], truths: list[Truth]
 ) -> dict[str, Any]:
     """For the climbing gait: rungs climbed, and every hook seated on its rung at each lift's
-    start after the legs were moved (simulator truth: the hook touches the rung it should, and
-    holds it in its U, :func:`in_u`)."""
+    start after the legs were moved (simulator truth: the rung it should hold lies in its U,
+    :func:`in_u`)."""
     gait = gait_of(controller)
     if gait is None:
         return {}
@@ -295,23 +295,28 @@ def _climb_summary(
 
 def lift_hook_check(scene: Scene, truth: Truth, tick: int, moves: int) -> dict[str, Any]:
     """At the start of a lift after ``moves`` rounds of leg transfers (1, 2, ...; the first
-    lift starts from the start posture): the rung each hook should touch, the rung it touches,
-    and whether it holds that rung in its U (:func:`in_u`)."""
+    lift starts from the start posture): the rung each hook should hold, the rung it touches
+    (-1: none), whether its nearest rung lies in its U (:func:`in_u`), and the rung it holds
+    so (-1: none). A hook loose in its U's play touches nothing at that instant and still
+    holds its rung: the contact comes and goes with the last bits of a float, the U's play
+    (2.5 mm) and the prongs (21 mm) do not."""
     expected = [scene.lower_rung + moves + (1 if leg in UPPER_LEGS else 0) for leg in range(N_LEGS)]
-    inside = in_u(scene, rung_offsets(scene, truth)[0]).tolist()
+    offsets, nearest = rung_offsets(scene, truth)
+    inside = in_u(scene, offsets)
     return {
         "tick": tick,
         "expected": expected,
         "touching": truth.hook_rung.tolist(),
-        "in_u": inside,
+        "in_u": inside.tolist(),
+        "holding": np.where(inside, nearest, -1).tolist(),
     }
 
 
 def hooks_seated_right(checks: list[dict[str, Any]]) -> bool | None:
-    """Every hook on the rung it should touch and in its U at every check; None: no check."""
+    """Every hook holds the rung it should in its U at every check; None: no check."""
     if not checks:
         return None
-    return all(c["expected"] == c["touching"] and all(c["in_u"]) for c in checks)
+    return all(c["expected"] == c["holding"] for c in checks)
 
 
 def force_proxy(

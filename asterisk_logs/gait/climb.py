@@ -41,6 +41,7 @@ from asterisk_logs.controllers.base import ControllerParams
 from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import ControllerState, state_values
 from asterisk_logs.gait.params import (
+    ALIGN_STEP_RAD,
     PAIRS,
     PHASES,
     RELIEF_GAIN,
@@ -171,6 +172,7 @@ class ClimbGait:
         elif self.cycle.phase == GaitPhase.HOLD:
             self._seat_tick(feet, support, e)
         self._regulate(feet, support, e)
+        self._turn_j1()
         target = list(self.cycle.p_d)
         if self._planar:  # J1 held at its command (paper IV-A), the feet in those planes
             q_cmd, reachable = self._tk.inverse(target, self.cycle.q_cmd[0::3], True)
@@ -195,6 +197,23 @@ class ClimbGait:
         inner = self.inner
         self._record(np.array(values), inner.f_x1, inner.f_x2, 0.0, 0.0, 0.0)
         return self.state.q_cmd
+
+    def _turn_j1(self) -> None:
+        """The legs whose J1 turns (``align_roll``): at most ``ALIGN_STEP_RAD`` a sample
+        towards the goal, their command kept in the turned plane (the planar inverse takes
+        only a target's component in it); done when a leg in stance is back at its goal."""
+        for leg, goal in list(self.cycle.j1_goal.items()):
+            i = 3 * leg
+            q1 = self.cycle.q_cmd[i]
+            q1 = (
+                goal
+                if abs(goal - q1) <= ALIGN_STEP_RAD
+                else q1 + math.copysign(ALIGN_STEP_RAD, goal - q1)
+            )
+            self.cycle.q_cmd[i] = q1
+            self.cycle.p_d[i + 1] = self._tk.plane_y(leg, q1, self.cycle.p_d[i + 2])
+            if q1 == goal and self.cycle.role[leg] == LegRole.STANCE:
+                del self.cycle.j1_goal[leg]
 
     def _regulate(self, feet: Flat, support: Flat, e: Flat) -> None:
         """Hold the body where the gait needs it while legs come and go (phases 1-4).
@@ -251,10 +270,13 @@ class ClimbGait:
         2, 4 from pressing, IV-E.1; the proposed method those it relieves). Each moves its foot
         against its supporting direction at the approach speed until the error against that
         direction rises by ``seat_error`` (the U's base met the rung) or it has moved
-        ``seat_travel``. Pressed, the hook holds again and pins its rung along the U too (the
-        ladder estimate of the next rungs). A hook that met nothing goes back onto its own rung
-        (the moves of a transfer, to the same rung), one at a time. The phase lasts at least
-        ``hold_ticks``, and until the presses and those moves are done.
+        ``seat_travel``. A rise proves a contact when it holds while the command stands still
+        for ``press_still`` samples: a foot that lags its moving command (a servo's dead band
+        and friction: 2-3 mm at the approach speed) catches up, and the press goes on. Pressed,
+        the hook holds again and pins its rung along the U too (the ladder estimate of the next
+        rungs). A hook that met nothing goes back onto its own rung (the moves of a transfer, to
+        the same rung), one at a time. The phase lasts at least ``hold_ticks``, and until the
+        presses and those moves are done.
         """
         g = self.gait
         if self.cycle.phase_tick == -1:  # the first sample of the phase
@@ -268,26 +290,9 @@ class ClimbGait:
                     and math.hypot(e[i], e[i + 2]) < g.release_error
                 ):
                     sx, sz = support[2 * leg], support[2 * leg + 1]
-                    self.cycle.seating[leg] = [sx, sz, -(e[i] * sx + e[i + 2] * sz), 0.0]
-        for leg, (sx, sz, base, moved) in list(self.cycle.seating.items()):
-            i = 3 * leg
-            against = -(e[i] * sx + e[i + 2] * sz)
-            if against - base > g.seat_error:
-                self.cycle.events.append(
-                    f"gait: leg {leg} pressed onto its rung ({moved * 1e3:.1f} mm)"
-                )
-                del self.cycle.seating[leg]
-            elif moved >= g.seat_travel:  # (the step that passes it included)
-                self.cycle.events.append(
-                    f"gait: leg {leg} met no rung within {moved * 1e3:.0f} mm: hooks it again"
-                )
-                del self.cycle.seating[leg]
-                self.cycle.reseat.append(leg)
-            else:
-                step = self.plan.approach_step
-                self.cycle.p_d[i] -= step * sx
-                self.cycle.p_d[i + 2] -= step * sz
-                self.cycle.seating[leg][3] = moved + step
+                    self.cycle.seating[leg] = [sx, sz, -(e[i] * sx + e[i + 2] * sz), 0.0, 0.0]
+        for leg in list(self.cycle.seating):
+            self._press_step(leg, e)
         if self.cycle.seating:
             return
         if self.stop_reason is not None:
@@ -296,6 +301,31 @@ class ClimbGait:
             self.mover.move_leg(self.cycle.reseat[0], feet, support, e)
         elif self.cycle.phase_tick + 1 >= g.hold_ticks:
             self.cycle.enter(GaitPhase.LEFT)
+
+    def _press_step(self, leg: int, e: Flat) -> None:
+        """One sample of a phase-1 press (:meth:`_seat_tick`)."""
+        g = self.gait
+        sx, sz, base, moved, still = self.cycle.seating[leg]
+        i = 3 * leg
+        risen = -(e[i] * sx + e[i + 2] * sz) - base > g.seat_error
+        if risen and still < g.press_still:  # stand: a rung holds the error, a lag dies out
+            self.cycle.seating[leg][4] = still + 1
+        elif risen:
+            self.cycle.events.append(
+                f"gait: leg {leg} pressed onto its rung ({moved * 1e3:.1f} mm)"
+            )
+            del self.cycle.seating[leg]
+        elif moved >= g.seat_travel:  # (the step that passes it included)
+            self.cycle.events.append(
+                f"gait: leg {leg} met no rung within {moved * 1e3:.0f} mm: hooks it again"
+            )
+            del self.cycle.seating[leg]
+            self.cycle.reseat.append(leg)
+        else:
+            step = self.plan.approach_step
+            self.cycle.p_d[i] -= step * sx
+            self.cycle.p_d[i + 2] -= step * sz
+            self.cycle.seating[leg][3:] = [moved + step, 0.0]
 
     def _find_squeezers(self, support: Flat, e: Flat) -> set[int]:
         """Holding legs that pull their rung against the leg that carries it (phase 1 start).

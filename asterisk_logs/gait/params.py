@@ -46,6 +46,10 @@ SWING_REPLANS = 2
 RELIEF_GAIN = 0.05
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
 PRESS_TICKS = 5
+#: Largest turn of a moving leg's J1 towards its rung's roll [rad] (15 deg), and per sample
+#: (0.5 deg: 15 deg in 30 samples, within an unload's 40).
+ALIGN_MAX_RAD = 0.26
+ALIGN_STEP_RAD = 0.0087
 #: Samples a leg waits, released or at its approach point, before its hook moves near a rung.
 SETTLE_TICKS = 10
 
@@ -68,6 +72,8 @@ class GaitParams(ControllerParams):
     seat_depth: float = param(0.007, "m", MOVE + "contact farther out is a prong's tip")
     seat_wiggle: float = param(0.0055, "m", MOVE + "proof of a seat: travel across the U; 0: off")
     seat_hold: float = param(0.001, "m", MOVE + "the press a proven seat keeps on both sides")
+    press_ladder: float = param(1, "1", MOVE + "1: a press read against the holding hooks")
+    align_roll: float = param(1, "1", MOVE + "1: a moving leg turns J1 to the rung's roll")
     search_step: float = param(0.0035, "m", MOVE + "lateral step between approach tries")
     tries: float = param(15, "1", MOVE + "approach tries before the gait stops")
     unload_gain: float = param(0.2, "1", MOVE + "per sample, command -> measured foot")
@@ -83,6 +89,7 @@ class GaitParams(ControllerParams):
     free_travel: float = param(0.005, "m", HOLD + "most an unloaded foot moves; 0: no limit")
     seat_travel: float = param(0.012, "m", HOLD + "phase 1: farthest press; 0: no presses")
     squeeze_error: float = param(0.003, "m", HOLD + "phase 1: a squeeze to let go; 0: never")
+    press_still: float = param(5, "samples", HOLD + "phase 1: a press stands, proving it; 0: no")
 
     #: Logs recorded before these parameters existed ran without them.
     legacy: ClassVar[dict[str, float]] = {
@@ -90,6 +97,9 @@ class GaitParams(ControllerParams):
         "seat_travel": 0.0,
         "squeeze_error": 0.0,
         "seat_wiggle": 0.0,
+        "press_still": 0.0,
+        "press_ladder": 0.0,
+        "align_roll": 0.0,
     }
 
     def __post_init__(self) -> None:
@@ -109,6 +119,10 @@ class GaitParams(ControllerParams):
             )
         if self.seat_wiggle < 0:
             raise ParameterError(f"seat_wiggle = {self.seat_wiggle}", "give >= 0 (0: off)")
+        if self.press_still < 0 or self.press_still != int(self.press_still):
+            raise ParameterError(
+                f"press_still = {self.press_still}", "give a whole number of samples >= 0 (0: off)"
+            )
         if self.seat_travel < 0 or self.free_travel < 0 or self.squeeze_error < 0:
             raise ParameterError(
                 f"seat_travel {self.seat_travel} m, free_travel {self.free_travel} m, "

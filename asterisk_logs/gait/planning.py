@@ -9,7 +9,7 @@ import itertools
 import math
 
 from asterisk_logs.backend import CONTROL_PERIOD_NS
-from asterisk_logs.gait.params import GaitParams
+from asterisk_logs.gait.params import ALIGN_MAX_RAD, GaitParams
 from asterisk_logs.gait.state import Cycle, Move, Point
 from asterisk_logs.gait.swing import LadderEstimate, locate_ladder, sample_path, swing_waypoints
 from asterisk_logs.geometry import N_LEGS, RobotModel
@@ -102,6 +102,17 @@ class Planner:
             seated.append((*foot, sx, sz, play if on_base else -play, 1.0 if on_base else 0.01))
         return locate_ladder(seated, self.model.ladder.rung_spacing_m)
 
+    def align_j1(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
+        """Turn the moving leg's J1 so that its U runs along its rungs as the other hooks
+        locate them (their roll in the body frame), at most ``ALIGN_MAX_RAD`` from where it
+        was (``align_roll``; planar moves only): a U turned 12 deg against its rung binds."""
+        if not self.gait.align_roll or not self._planar:
+            return
+        home = self.move.j1_home
+        slope = self.ladder(feet, e, support, leg).z_y
+        turn = self.tk.j1_along(leg, slope, home) - home
+        self.cycle.j1_goal[leg] = home + max(-ALIGN_MAX_RAD, min(ALIGN_MAX_RAD, turn))
+
     def rungs_up(self, leg: int) -> int:
         """Rungs the moving leg goes up: 1 in a transfer, 0 when it hooks its rung again."""
         return 0 if self.cycle.reseat and self.cycle.reseat[0] == leg else 1
@@ -181,6 +192,7 @@ class Planner:
     def plan_approach(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         # The rung located again: the body has moved while the leg swung.
         self.move.rung_point = self.target(leg, feet, e, support)
+        self.align_j1(leg, feet, e, support)
         sx, sz = self.posture_support(leg, self.move.rung_point)
         self.move.approach_dir = (sx, sz)
         self.move.aim = self.move.rung_point

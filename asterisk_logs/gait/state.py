@@ -8,6 +8,7 @@ leg's role and rung, the commands) and the move of the one leg in transfer (:cla
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from asterisk_logs.geometry import N_LEGS, UPPER_LEGS
@@ -54,12 +55,16 @@ class Cycle:
     upper: list[bool] = field(default_factory=_upper)
     #: Legs of the current pair already moved.
     pair_at: int = 0
-    #: Phase 1: hooks pressing onto their U's base: leg -> [s_dx, s_dz, base error, moved].
+    #: Phase 1: hooks pressing onto their U's base: leg -> [s_dx, s_dz, base error, moved,
+    #: samples the press has stood still to prove a contact].
     seating: dict[int, list[float]] = field(default_factory=dict)
     #: Phase 1: legs to hook onto their own rung again, in order.
     reseat: list[int] = field(default_factory=list)
     #: Per leg, how far the hold law moved it while it carried no load [m].
     slack: list[float] = field(default_factory=lambda: [0.0] * N_LEGS)
+    #: Legs whose J1 turns (``align_roll``): leg -> the J1 command it goes to [rad]; while
+    #: listed, the leg's command is kept in its turned plane.
+    j1_goal: dict[int, float] = field(default_factory=dict)
     #: Holding legs that let their internal load go (phase 1).
     squeezers: set[int] = field(default_factory=set)
     #: Gait events since the last drain (``/events``).
@@ -82,6 +87,16 @@ class Cycle:
         self.role = [LegRole.STANCE] * N_LEGS
         self.reseat.clear()
         self.seating.clear()
+        self.j1_goal.clear()
+
+    def holders_foot(self, e: Flat, exclude: int) -> Point:
+        """Mean measured foot (x, z) [m] of the legs in stance but ``exclude``: their hooks
+        stay on their rungs, so it moves against the body's motion."""
+        legs = [k for k in range(N_LEGS) if k != exclude and self.role[k] == LegRole.STANCE]
+        n = max(len(legs), 1)
+        x = math.fsum(self.p_d[3 * k] - e[3 * k] for k in legs) / n
+        z = math.fsum(self.p_d[3 * k + 2] - e[3 * k + 2] for k in legs) / n
+        return x, z
 
     def set_foot(self, leg: int, point: Point) -> None:
         """Command the leg's foot to ``point`` in its plane."""
@@ -97,6 +112,8 @@ class Move:
     sub_tick: int = 0
     #: Consecutive samples with the error below ``release_error`` (unload).
     quiet: int = 0
+    #: The J1 command the leg had before its move, restored once it is seated [rad].
+    j1_home: float = 0.0
     #: Points still to command, one per sample (swing, moves between tries).
     path: list[Point] = field(default_factory=list)
     #: The swing must be planned (again) from where the foot is.
@@ -127,6 +144,8 @@ class Move:
     press: int = 0
     press_across: float = 0.0
     press_s: float = 0.0
+    #: Approach: the holding legs' mean measured foot (x, z) at the first contact [m].
+    press_holders: Point = (0.0, 0.0)
     #: Approach: tries so far, the first way to search aside (+-1), backing off.
     tries: int = 0
     shift: float = 1.0

@@ -42,8 +42,9 @@ class LegTransfer:
     def transfer_tick(self, feet: Flat, support: Flat, e: Flat) -> None:
         pair = PAIRS[self.cycle.phase - 1]
         if self.cycle.pair_at >= len(pair):
-            last = self.cycle.phase == GaitPhase.RIGHT
-            self.cycle.enter(GaitPhase.LIFT if last else GaitPhase(self.cycle.phase + 1))
+            if not self.cycle.j1_goal:  # (else a leg still turns back into its plane)
+                last = self.cycle.phase == GaitPhase.RIGHT
+                self.cycle.enter(GaitPhase.LIFT if last else GaitPhase(self.cycle.phase + 1))
             return
         self.move_leg(pair[self.cycle.pair_at], feet, support, e)
 
@@ -56,6 +57,8 @@ class LegTransfer:
         self.move.sub_tick += 1
         if role == LegRole.STANCE:
             self.cycle.squeezers.discard(leg)
+            self.move.j1_home = self.cycle.q_cmd[i]
+            self.plan.align_j1(leg, feet, e, support)
             self.cycle.role[leg] = LegRole.UNLOAD
             self.move.sub_tick = 0
             self.move.quiet = 0
@@ -253,7 +256,8 @@ class LegTransfer:
                 self.move.shift = -1.0 if across >= self.move.baseline_across else 1.0
             self._retry(leg, f"struck the rung with a prong {self.move.s * 1e3:.0f} mm out")
             return
-        if self._press_tick(leg, pressed, (against, across), (feet_x, feet_z)):
+        holders = self.cycle.holders_foot(e, leg)
+        if self._press_tick(leg, pressed, (against, across), ((feet_x, feet_z), holders)):
             return
         s_next = self.move.s - self.approach_step
         point = self.plan.hook_point(leg, self.move.aim, s_next)
@@ -264,12 +268,22 @@ class LegTransfer:
         self.cycle.set_foot(leg, point)
         self.move.approach_dir = self.plan.posture_support(leg, point)
 
-    def _press_tick(self, leg: int, pressed: float, error: Point, foot: Point) -> bool:
+    def _press_tick(
+        self, leg: int, pressed: float, error: Point, feet: tuple[Point, Point]
+    ) -> bool:
         """The press that proves a contact, then the proof across the U (or the seat itself);
-        True when it took the sample. ``error``: (against, across) the approach [m]."""
+        True when it took the sample. ``error``: (against, across) the approach [m]; ``feet``:
+        the leg's measured foot and the holding legs' mean one (:meth:`Cycle.holders_foot`).
+
+        With ``press_ladder`` the press and the slide are read against the holding hooks: a
+        leg that pushes its rung moves the body too (leg 3 pushes it off the ladder from the
+        centre rung, so its error rises less than its command travels), and the holding feet
+        show that motion.
+        """
         g = self.gait
         i = 3 * leg
         against, across = error
+        foot, holders = feet
         # Contact near the rung estimate is the U's base; farther out the rung is still
         # sliding along a prong's rounded tip into the mouth: go on pushing. A contact is
         # proven by pressing on: the base holds firm, the outside of a prong slides off.
@@ -277,13 +291,20 @@ class LegTransfer:
             self.move.press = 1
             self.move.press_across = across
             self.move.press_s = self.move.s
+            self.move.press_holders = holders
         elif self.move.press:
             self.move.press += 1
         if self.move.press <= PRESS_TICKS:
             return False
-        slid = across - self.move.press_across
+        slid, firm = across - self.move.press_across, pressed
+        if g.press_ladder:  # the body's own motion since the contact is not the hook's
+            hx = holders[0] - self.move.press_holders[0]
+            hz = holders[1] - self.move.press_holders[1]
+            ax, az = self.move.approach_dir
+            firm -= hx * ax + hz * az
+            slid += hx * -az + hz * ax
         self.move.press = 0
-        if abs(slid) > 2.0 * g.hook_play or pressed < g.seat_error + 0.001:
+        if abs(slid) > 2.0 * g.hook_play or firm < g.seat_error + 0.001:
             self._retry(leg, f"met something that gave way ({slid * 1e3:+.1f} mm across)")
         elif g.seat_wiggle > 0:  # prove it across the U first
             self.move.wiggle = 1
@@ -309,6 +330,8 @@ class LegTransfer:
         self.cycle.role[leg] = LegRole.STANCE
         self.move.press = 0
         self.move.wiggle = 0
+        if leg in self.cycle.j1_goal:  # back into its plane of before, holding its rung
+            self.cycle.j1_goal[leg] = self.move.j1_home
         # It holds the goals of its last command (pressed onto the rung); a hook put back
         # on its own rung rests where it is, as it was (not pressing: no internal force).
         self.cycle.p_d[i : i + 3] = self._tk.foot(leg, self.cycle.q_cmd)

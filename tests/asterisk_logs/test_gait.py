@@ -111,6 +111,8 @@ def test_gait_parameters_are_validated_and_overridable() -> None:
         GaitParams(rungs=0)
     with pytest.raises(ParameterError, match="min_clearance"):
         GaitParams(min_clearance=0.05)
+    with pytest.raises(ParameterError, match=r"press_still = 2\.5"):
+        GaitParams(press_still=2.5)
     assert GaitParams().with_overrides({"swing_speed": "0.1"}).swing_speed == 0.1
     assert all(d["unit"] and d["source"] for d in GaitParams().describe())
 
@@ -257,6 +259,25 @@ def test_a_hook_that_meets_no_rung_is_hooked_again(model: RobotModel) -> None:
     assert not any("pressed onto" in e or "met no rung" in e for e in quiet.events)
 
 
+@pytest.mark.parametrize("press_still", [5.0, 0.0])
+def test_a_press_is_proven_standing_still_not_by_a_lagging_foot(
+    model: RobotModel, press_still: float
+) -> None:
+    """Feet that follow their commands 5 samples late (3.5 mm behind at the approach speed,
+    more than seat_error) meet nothing: standing still, each catches up and presses on, until
+    seat_travel (hooked again). Without the proof the lag reads as six rungs met."""
+    g = _holding(model, press_still=press_still)
+    late = [lift_postures(model, 2).q[1]] * 5
+    for _ in range(80):
+        if g.cycle.reseat or (not g.cycle.seating and g.cycle.phase_tick > 0):
+            break
+        late.append(g.state.q_cmd.copy())
+        g.step(late.pop(0))
+    events = g.drain_events()
+    pressed = sum("pressed onto its rung" in e for e in events)
+    assert (pressed, len(g.cycle.reseat)) == ((0, 6) if press_still else (6, 0))
+
+
 @pytest.mark.parametrize("free_travel", [0.005, 0.0])
 def test_the_hold_law_moves_an_unloaded_foot_only_through_its_play(
     model: RobotModel, free_travel: float
@@ -296,6 +317,8 @@ def test_a_hook_put_back_on_its_rung_rests_where_it_seated(model: RobotModel) ->
     g.cycle.p_d[i] = feet[i] - 0.005 * sx  # pressed 5 mm onto the base
     g.cycle.p_d[i + 2] = feet[i + 2] - 0.005 * sz
     g.move.press_across = (g.cycle.p_d[i] - feet[i]) * -sz + (g.cycle.p_d[i + 2] - feet[i + 2]) * sx
+    e = [a - b for a, b in zip(g.cycle.p_d, feet, strict=True)]
+    g.move.press_holders = g.cycle.holders_foot(e, leg)
     g.cycle.q_cmd, _ = g._tk.inverse(
         list(g.cycle.p_d), g.cycle.q_cmd[0::3]
     )  # the servos hold the press

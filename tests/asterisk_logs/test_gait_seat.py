@@ -8,6 +8,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import pytest
 
 from asterisk_logs.analysis.lift import lift_postures
 from asterisk_logs.controllers import make_controller
@@ -42,6 +43,8 @@ def _pressed(model: RobotModel, **gait: float) -> tuple[ClimbGait, np.ndarray]:
     g.cycle.p_d[i] = feet[i] - 0.005 * sx
     g.cycle.p_d[i + 2] = feet[i + 2] - 0.005 * sz
     g.move.press_across = 0.0
+    e = [a - b for a, b in zip(g.cycle.p_d, feet, strict=True)]
+    g.move.press_holders = g.cycle.holders_foot(e, LEG)
     g.cycle.q_cmd, _ = g._tk.inverse(list(g.cycle.p_d), g.cycle.q_cmd[0::3])
     return g, q1
 
@@ -103,3 +106,35 @@ def test_without_the_proof_the_press_alone_seats(model: RobotModel) -> None:
     events, offsets = _run(g, lambda _: q1, 1)
     assert any(f"leg {LEG} seated on rung -1" in e and "held" not in e for e in events)
     assert offsets == [offsets[0]] and g.cycle.role[LEG] == ROLES.index("stance")
+
+
+def _body_pushed_off(model: RobotModel, q1: np.ndarray, along: float) -> np.ndarray:
+    """The posture measured when the body moved ``along`` [m] along leg 2's supporting
+    direction since the press began, every hook (leg 2's too) staying on its rung: every foot
+    moved by -along s_d in the body frame."""
+    g = ClimbGait(make_controller("proposed", model))
+    feet, support = g._tk.forward(q1.ravel().tolist())
+    sx, sz = support[2 * LEG], support[2 * LEG + 1]
+    moved = list(feet)
+    for k in range(6):
+        moved[3 * k] -= along * sx
+        moved[3 * k + 2] -= along * sz
+    q, _ = g._tk.inverse(moved, q1.ravel().tolist()[0::3], True)
+    return np.array(q).reshape(q1.shape)
+
+
+@pytest.mark.parametrize("press_ladder", [1.0, 0.0])
+def test_a_press_that_pushes_the_body_is_read_against_the_holding_hooks(
+    model: RobotModel, press_ladder: float
+) -> None:
+    """The hook pressed 5 mm onto the U's base and the body gave 2.5 mm (leg 3 pushing the body
+    off the ladder from the centre rung): against the body the error rose only 2.5 mm, yet
+    the holding feet moved with the body, so against them it is the whole 5 mm: a firm
+    contact, and the proof across the U begins. Read against the body (press_ladder = 0) the
+    contact gave way and the leg tries aside."""
+    g, q1 = _pressed(model, press_ladder=press_ladder)
+    pushed = _body_pushed_off(model, q1, 0.0025)
+    events, _ = _run(g, lambda _: pushed, 1)
+    gave_way = any(f"leg {LEG} met something that gave way" in e for e in events)
+    assert gave_way == (not press_ladder)
+    assert (g.move.wiggle == 1) == bool(press_ladder)

@@ -150,7 +150,8 @@ def test_settling_can_be_skipped(model: RobotModel) -> None:
 
 def test_a_hook_beside_its_rung_is_not_seated(model: RobotModel) -> None:
     """The climb's hook check at a lift's start: touching the right rung is not enough, the
-    rung must lie in the U (a prong's outside resting on it touches it too)."""
+    rung must lie in the U (a prong's outside resting on it touches it too); a hook loose in
+    its U's play holds its rung without touching it; a U must hold the right rung."""
     scene = Scene(model, ServoModel(model.stall_torque_nm))
     expected = [scene.lower_rung + 1 + (1 if leg in UPPER_LEGS else 0) for leg in range(6)]
 
@@ -186,3 +187,15 @@ def test_a_hook_beside_its_rung_is_not_seated(model: RobotModel) -> None:
     assert bad["hooks_seated_right"] is False
     assert bad["hook_checks"][0]["touching"] == expected
     assert bad["hook_checks"][0]["in_u"] == [True] * 5 + [False]
+    assert bad["hook_checks"][0]["holding"] == [*expected[:5], -1]
+    # Loose in its U's play (1 mm off the base, 1 mm across) and touching nothing: seated.
+    loose = truth(np.tile([0.0015, 0.001], (6, 1)))
+    loose.hook_rung[4] = -1
+    assert _climb_summary(scene, gait, states, [loose] * 2)["hooks_seated_right"] is True
+    # In a U, but of the rung below the one it should hold: not seated right.
+    low = truth(seated)
+    low.hook_centre[0, 1] -= scene.model.ladder.rung_spacing_m
+    low.hook_base[0, 1] -= scene.model.ladder.rung_spacing_m
+    check = _climb_summary(scene, gait, states, [low] * 2)
+    assert check["hooks_seated_right"] is False
+    assert check["hook_checks"][0]["holding"][0] == expected[0] - 1
