@@ -77,10 +77,10 @@ ROBUST_CLIMBS = [
     ("proposed", 0.25, False, None),
     ("proposed", 0.30, False, None),
     ("previous-text", 0.25, False, None),
-    ("previous-text", 0.30, False, None),
+    ("previous-text", 0.32, False, None),
     ("proposed", 0.285, True, None),
     ("previous-text", 0.27, True, None),
-    ("proposed", 0.30, True, 8),
+    ("proposed", 0.30, True, 4),
     ("previous-text", 0.30, True, 5),
 ]
 
