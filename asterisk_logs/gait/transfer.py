@@ -256,8 +256,7 @@ class LegTransfer:
                 self.move.shift = -1.0 if across >= self.move.baseline_across else 1.0
             self._retry(leg, f"struck the rung with a prong {self.move.s * 1e3:.0f} mm out")
             return
-        holders = self.cycle.holders_foot(e, leg)
-        if self._press_tick(leg, pressed, (against, across), ((feet_x, feet_z), holders)):
+        if self._press_tick(leg, pressed, (against, across), (feet_x, feet_z), e):
             return
         s_next = self.move.s - self.approach_step
         point = self.plan.hook_point(leg, self.move.aim, s_next)
@@ -268,22 +267,20 @@ class LegTransfer:
         self.cycle.set_foot(leg, point)
         self.move.approach_dir = self.plan.posture_support(leg, point)
 
-    def _press_tick(
-        self, leg: int, pressed: float, error: Point, feet: tuple[Point, Point]
-    ) -> bool:
+    def _press_tick(self, leg: int, pressed: float, error: Point, foot: Point, e: Flat) -> bool:
         """The press that proves a contact, then the proof across the U (or the seat itself);
-        True when it took the sample. ``error``: (against, across) the approach [m]; ``feet``:
-        the leg's measured foot and the holding legs' mean one (:meth:`Cycle.holders_foot`).
+        True when it took the sample. ``error``: (against, across) the approach [m]; ``foot``:
+        the leg's measured foot; ``e``: every leg's error.
 
-        With ``press_ladder`` the press and the slide are read against the holding hooks: a
-        leg that pushes its rung moves the body too (leg 3 pushes it off the ladder from the
-        centre rung, so its error rises less than its command travels), and the holding feet
-        show that motion.
+        With ``press_ladder`` the press and the slide are read against the holding hooks
+        (:meth:`Cycle.holders_foot`, at the first contact and at the press's end): a leg that
+        pushes its rung moves the body too (leg 3 pushes it off the ladder from the centre
+        rung, so its error rises less than its command travels), and the holding feet show
+        that motion.
         """
         g = self.gait
         i = 3 * leg
         against, across = error
-        foot, holders = feet
         # Contact near the rung estimate is the U's base; farther out the rung is still
         # sliding along a prong's rounded tip into the mouth: go on pushing. A contact is
         # proven by pressing on: the base holds firm, the outside of a prong slides off.
@@ -291,13 +288,14 @@ class LegTransfer:
             self.move.press = 1
             self.move.press_across = across
             self.move.press_s = self.move.s
-            self.move.press_holders = holders
+            self.move.press_holders = self.cycle.holders_foot(e, leg)
         elif self.move.press:
             self.move.press += 1
         if self.move.press <= PRESS_TICKS:
             return False
         slid, firm = across - self.move.press_across, pressed
         if g.press_ladder:  # the body's own motion since the contact is not the hook's
+            holders = self.cycle.holders_foot(e, leg)
             hx = holders[0] - self.move.press_holders[0]
             hz = holders[1] - self.move.press_holders[1]
             ax, az = self.move.approach_dir
