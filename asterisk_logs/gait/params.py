@@ -42,6 +42,8 @@ RISE_TICKS = 20
 UNHOOK_SHIFTS = (0.0, 1.0, 2.0, -1.0, -2.0)
 #: Fresh swing plans after a swinging hook struck something, before the gait stops.
 SWING_REPLANS = 2
+#: Samples between two looks at a swinging leg's rung (``swing_track``).
+TRACK_TICKS = 10
 #: Per sample, the share of its error a squeezing leg lets go (squeeze_error).
 RELIEF_GAIN = 0.05
 #: Samples a hook presses on after first contact, to prove it is the U's base (~3 mm).
@@ -74,8 +76,10 @@ class GaitParams(ControllerParams):
     seat_hold: float = param(0.001, "m", MOVE + "the press a proven seat keeps on both sides")
     press_ladder: float = param(1, "1", MOVE + "1: a press read against the holding hooks")
     align_roll: float = param(1, "1", MOVE + "1: a moving leg turns J1 to the rung's roll")
-    search_step: float = param(0.0035, "m", MOVE + "lateral step between approach tries")
-    tries: float = param(15, "1", MOVE + "approach tries before the gait stops")
+    path_search: float = param(1, "1", MOVE + "1: a swing searched where no corner path reaches")
+    swing_track: float = param(0.009, "m", MOVE + "the rung moved this far: swing planned again")
+    search_step: float = param(0.002, "m", MOVE + "lateral step between approach tries")
+    tries: float = param(25, "1", MOVE + "approach tries before the gait stops")
     unload_gain: float = param(0.2, "1", MOVE + "per sample, command -> measured foot")
     unload_rise: float = param(0.003, "m", MOVE + "the released foot rises this much")
     unload_ticks: float = param(40, "samples", MOVE + "shortest unload")
@@ -100,6 +104,8 @@ class GaitParams(ControllerParams):
         "press_still": 0.0,
         "press_ladder": 0.0,
         "align_roll": 0.0,
+        "path_search": 0.0,
+        "swing_track": 0.0,
     }
 
     def __post_init__(self) -> None:

@@ -9,9 +9,16 @@ import itertools
 import math
 
 from asterisk_logs.backend import CONTROL_PERIOD_NS
-from asterisk_logs.gait.params import ALIGN_MAX_RAD, GaitParams
+from asterisk_logs.gait.params import ALIGN_MAX_RAD, TRACK_TICKS, GaitParams
+from asterisk_logs.gait.pathsearch import clear_of, search_path
 from asterisk_logs.gait.state import Cycle, Move, Point
-from asterisk_logs.gait.swing import LadderEstimate, locate_ladder, sample_path, swing_waypoints
+from asterisk_logs.gait.swing import (
+    PASS_OVER_M,
+    LadderEstimate,
+    locate_ladder,
+    sample_path,
+    swing_waypoints,
+)
 from asterisk_logs.geometry import N_LEGS, RobotModel
 from asterisk_logs.legmath import Flat, TickKinematics
 from asterisk_logs.phases import LegRole
@@ -143,13 +150,11 @@ class Planner:
         return ok[leg] == 1.0 and abs(q[3 * leg + 2]) >= bend
 
     def plan_swing(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
-        target = self.target(leg, feet, e, support)
-        c = self.gait.clearance
-        while (ap := self.hook_point(leg, target, c)) is None and c > self.gait.min_clearance:
-            c -= 0.003
-        if ap is None:
-            # Wait where the hook is: the holding legs bring the body to the height this leg
-            # works at (_hold_height) meanwhile.
+        """The swing from the leg's command to its rung; a wait where the rung is out of
+        reach (the holding legs bring the body to the height this leg works at meanwhile:
+        _hold_height), the gait stopped where no path reaches it."""
+        plan = self._swing_plan(leg, (feet, e, support))
+        if plan is None:
             if self.cycle.role[leg] != LegRole.SWING:
                 self.cycle.role[leg] = LegRole.SWING
                 self.move.sub_tick = 0
@@ -159,6 +164,48 @@ class Planner:
                 self.cycle.fault(f"leg {leg}: {self.goal(leg)} stays out of reach")
             return
         self.move.replan = False
+        if not plan[0]:
+            self.cycle.fault(f"leg {leg}: no swing path to {self.goal(leg)} within reach")
+            return
+        self._adopt(leg, plan)
+
+    def track_swing(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
+        """The rung a swinging leg goes to, located again every ``TRACK_TICKS`` samples
+        (``swing_track``): moved farther than ``swing_track`` since the plan (the body turns
+        as the other legs take the load: 8 deg of pitch while leg 1 swings at l = 345 mm
+        moves its next rung 48 mm), the rest of the swing is planned again from the command;
+        kept as it is where no new path reaches the rung."""
+        if not self.gait.swing_track or self.move.sub_tick % TRACK_TICKS:
+            return
+        moved = math.dist(self.target(leg, feet, e, support), self.move.swing_target)
+        if moved <= self.gait.swing_track:
+            return
+        plan = self._swing_plan(leg, (feet, e, support))
+        if plan is None or not plan[0]:
+            return
+        self.cycle.events.append(
+            f"gait: leg {leg}'s rung moved {moved * 1e3:.0f} mm while it swung: plans again"
+        )
+        self._adopt(leg, plan)
+
+    def _adopt(self, leg: int, plan: tuple[list[Point], float, Point]) -> None:
+        pts, c, target = plan
+        self.move.path = sample_path(pts, self.swing_step)[1:]
+        self.move.s = c
+        self.move.swing_target = target
+        self.cycle.role[leg] = LegRole.SWING
+
+    def _swing_plan(
+        self, leg: int, sensed: tuple[Flat, Flat, Flat]
+    ) -> tuple[list[Point], float, Point] | None:
+        """(corner points, clearance, target) of a swing from the leg's command; None if the
+        rung is out of reach, no points if no path reaches it."""
+        target = self.target(leg, *sensed)
+        c = self.gait.clearance
+        while (ap := self.hook_point(leg, target, c)) is None and c > self.gait.min_clearance:
+            c -= 0.003
+        if ap is None:
+            return None
         here = (self.cycle.p_d[3 * leg], self.cycle.p_d[3 * leg + 2])
         z_old, z_new = self.move.rung_point[1], target[1]
         rungs = (self.move.rung_point, target)
@@ -175,19 +222,31 @@ class Planner:
         side_c = self.gait.side_clearance
         far = self.hook_point(leg, target, c + 0.5 * side_c)
         entry = [far, ap] if far is not None else [ap]
+        search = bool(self.gait.path_search)
+        near = self._rungs_near(leg, sensed) if search else []
+        clear = clear_of(here, ap, near, PASS_OVER_M)
         options = itertools.product((0.5, 0.75, 0.25), (1.25, 1.0, 0.8), (0.0, -1.0, 1.0))
-        for f, clear, free in options:
+        for f, wide, free in options:
             between = z_old + f * (z_new - z_old)
-            pts = swing_waypoints(here, entry[0], rungs, between, clear * side_c, free)
+            pts = swing_waypoints(here, entry[0], rungs, between, wide * side_c, free)
             pts += entry[1:]
-            if all(self.reachable(leg, p) for p in sample_path(pts, 0.01)):
-                break
-        else:
-            self.cycle.fault(f"leg {leg}: no swing path to {self.goal(leg)} within reach")
-            return
-        self.move.path = sample_path(pts, self.swing_step)[1:]
-        self.move.s = c
-        self.cycle.role[leg] = LegRole.SWING
+            if all(self.reachable(leg, p) and clear(p) for p in sample_path(pts, 0.01)):
+                return pts, c, target
+        if search:
+            found = search_path(here, entry[0], lambda p: self.reachable(leg, p), near, PASS_OVER_M)
+            if found is not None:
+                pts = found + entry[1:]
+                if all(self.reachable(leg, p) for p in sample_path(pts, 0.01)):
+                    return pts, c, target
+        return [], c, target
+
+    def _rungs_near(self, leg: int, sensed: tuple[Flat, Flat, Flat]) -> list[Point]:
+        """(x, z) of the rungs a swing passes, in the leg's plane: the one it leaves, and the
+        ladder's around it as the other hooks locate them."""
+        feet = sensed[0]
+        ladder = self.ladder(*sensed, leg)
+        k, y = self.cycle.rung[leg], feet[3 * leg + 1]
+        return [self.move.rung_point, *(ladder.at(k + j, y) for j in (-1, 0, 1, 2))]
 
     def plan_approach(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         # The rung located again: the body has moved while the leg swung.

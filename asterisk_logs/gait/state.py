@@ -120,6 +120,8 @@ class Move:
     replan: bool = False
     #: Swinging strikes so far.
     strikes: int = 0
+    #: Swing: the rung (x, z) located when the path was planned.
+    swing_target: Point = (0.0, 0.0)
     #: How far the rung lies out of the hook along its opening [m] (exit and approach).
     s: float = 0.0
     #: Unhook: the exit's start along the U [m], its base point, the try, backing in.

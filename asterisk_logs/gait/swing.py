@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LadderEstimate", "locate_ladder", "sample_path", "swing_waypoints"]
+__all__ = ["PASS_OVER_M", "LadderEstimate", "locate_ladder", "sample_path", "swing_waypoints"]
 
 Point = tuple[float, float]
 
@@ -115,7 +115,7 @@ def locate_ladder(
 
 #: Height above or below a rung's axis at which a hook passes it sideways [m]: the prongs reach
 #: 15 mm from the hook's centre, the rung 6.35 mm from its axis, 6 mm to spare.
-_PASS_OVER_M = 0.028
+PASS_OVER_M = 0.028
 
 
 def swing_waypoints(  # noqa: PLR0917 (one geometric problem)
@@ -159,7 +159,7 @@ def swing_waypoints(  # noqa: PLR0917 (one geometric problem)
     xb = passing_x(ap, tb, both if ta == tb else (x_new,))
     pts = [ex]
     z_a = ex[1]
-    over = _PASS_OVER_M
+    over = PASS_OVER_M
     if not sa and abs(ex[1] - z_old) < over:  # above or below it: away first
         z_a = z_old + math.copysign(over, ex[1] - z_old)
         pts.append((ex[0], z_a))

@@ -74,8 +74,10 @@ class LegTransfer:
                 self.plan.plan_swing(leg, feet, e, support)
             elif err > g.caught_error:
                 self._struck(leg, feet, e, support, err)
-            elif not self.plan.follow(leg):
-                self.plan.plan_approach(leg, feet, e, support)
+            else:
+                self.plan.track_swing(leg, feet, e, support)
+                if not self.plan.follow(leg):
+                    self.plan.plan_approach(leg, feet, e, support)
         elif role == LegRole.APPROACH:
             self._approach_tick(leg, e)
 

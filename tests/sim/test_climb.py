@@ -122,6 +122,18 @@ def test_two_lifts_of_340_mm_with_the_proposed_method(model: RobotModel) -> None
     assert old["saturated_servo_max_fraction"] > 0.15  # leg 3's J3 at stall
 
 
+@pytest.mark.slow
+def test_a_swing_is_searched_where_no_corner_path_reaches(model: RobotModel) -> None:
+    """Previous-text at 300 mm (ideal servos): the body pitches towards the ladder, and every
+    vertical pass in front of the rungs runs through the hole in leg 0's reach by its J1; the
+    searched path climbs on (path_search, docs/gait.md#moving-a-leg)."""
+    corner = _climb(model, "previous-text", 3, 0.30, gait={"path_search": "0"}).summary
+    assert corner["gait_stop"] == "gait fault: leg 0: no swing path to the next rung within reach"
+    s = _climb(model, "previous-text", 3, 0.30).summary
+    _criteria(s, 3, 0.30)
+    assert s["saturated_servo_max_fraction"] <= 0.05
+
+
 def test_sim_climb_cli_prints_the_summary(capsys: pytest.CaptureFixture[str]) -> None:
     from asterisk_logs.cli import main  # noqa: PLC0415
 

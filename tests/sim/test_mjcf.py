@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import pytest
 
 from asterisk_logs.errors import ParameterError
+from asterisk_logs.gait.params import GaitParams
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.kinematics import kinematics
-from sim.mjcf import HOOK_PARTS, Scene, hook_closed_sides, to_mjcf
+from sim.mjcf import HOOK_PARTS, HookShape, Scene, hook_closed_sides, to_mjcf
 from sim.servo import ServoModel
 
 
@@ -125,3 +128,18 @@ def test_a_rung_cannot_sink_between_a_prongs_root_and_tip(model: RobotModel, pro
 
     assert clearance(0.0) == pytest.approx(0.0, abs=1e-6)
     assert clearance(0.001) < -0.0009  # it would have to pass through the prong
+
+
+@pytest.mark.parametrize("turn_deg", [0.0, 6.5])
+def test_the_approach_steps_are_finer_than_the_band_the_rung_enters_the_u_from(
+    turn_deg: float,
+) -> None:
+    """A rung enters the U from positions across it within the U's play, less what a turn
+    against the rung takes at the U's ends (6.5 deg: leg 5 in the seeded worlds, truth); the
+    gait's tries aside step less than that band (docs/gait.md#moving-a-leg, approach)."""
+    hook, g = HookShape(), GaitParams()
+    band = 2.0 * (hook.gap_m - hook.half_width_m * math.sin(math.radians(turn_deg)))
+    assert g.search_step < band
+    assert g.hook_play == hook.gap_m
+    # The tries reach as far aside as before the finer step: +-24 mm.
+    assert (g.tries - 1) // 2 * g.search_step >= 0.024
