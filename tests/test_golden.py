@@ -66,6 +66,12 @@ def _record(name: str, out: Path) -> dict[str, Any]:
     return {"exit": code, "record": result}
 
 
+#: Defaults changed on purpose since the golden logs were recorded (docs/gait.md, "Moving a
+#: leg"): a log recorded again describes the new value. The golden messages do not depend on
+#: them: the 1-rung climb seats every approach at its first try.
+CHANGED_DEFAULTS = {"gait": {"search_step": 0.002, "tries": 25}}
+
+
 @pytest.mark.parametrize("name", sorted(RUNS))
 def test_golden_log_replays_identically(name: str) -> None:
     report = replay(DATA / name).report
@@ -90,7 +96,11 @@ def test_recording_again_writes_the_same_log(name: str, tmp_path: Path) -> None:
         for key, value in content.items():
             if key == "params":
                 for param, described in value.items():
-                    assert meta_new[record]["params"].get(param) == described, (record, param)
+                    now = meta_new[record]["params"].get(param)
+                    if param in CHANGED_DEFAULTS.get(record, {}):
+                        assert now["value"] == CHANGED_DEFAULTS[record][param], (record, param)
+                        continue
+                    assert now == described, (record, param)
             else:
                 assert meta_new[record].get(key) == value, (record, key)
     assert new.topics == old.topics

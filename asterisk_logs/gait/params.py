@@ -76,7 +76,7 @@ class GaitParams(ControllerParams):
     seat_hold: float = param(0.001, "m", MOVE + "the press a proven seat keeps on both sides")
     press_ladder: float = param(1, "1", MOVE + "1: a press read against the holding hooks")
     align_roll: float = param(1, "1", MOVE + "1: a moving leg turns J1 to the rung's roll")
-    path_search: float = param(1, "1", MOVE + "1: a swing searched where no corner path reaches")
+    path_search: float = param(1, "1", MOVE + "1: a swing searched where no corner path is")
     swing_track: float = param(0.009, "m", MOVE + "the rung moved this far: swing planned again")
     search_step: float = param(0.002, "m", MOVE + "lateral step between approach tries")
     tries: float = param(25, "1", MOVE + "approach tries before the gait stops")
