@@ -69,7 +69,7 @@ def search_path(
     axis of every rung in ``rungs`` (x, z in the leg plane), or None if there is none.
 
     Shortest path on a grid of ``cell`` [m] anchored at ``start`` (8 neighbours), inside the
-    box around start, goal and rungs widened by ``margin`` [m]; then shortened to the fewest
+    box around start, goal and rungs widened by ``margin`` [m]; then shortened to a few
     straight segments that stay free (checked every ``cell`` / 2). Near its ends a path may
     come nearer a rung, as its ends are (:func:`clear_of`).
     """

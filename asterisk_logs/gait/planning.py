@@ -129,8 +129,10 @@ class Planner:
 
     def target(self, leg: int, feet: Flat, e: Flat, support: Flat) -> tuple[float, float]:
         """(x, z) of the hook centre seated on the rung the leg goes to, at the leg's y."""
-        rung = self.cycle.rung[leg] + self.rungs_up(leg)
-        return self.ladder(feet, e, support, leg).at(rung, feet[3 * leg + 1])
+        return self._target_on(self.ladder(feet, e, support, leg), leg, feet)
+
+    def _target_on(self, ladder: LadderEstimate, leg: int, feet: Flat) -> Point:
+        return ladder.at(self.cycle.rung[leg] + self.rungs_up(leg), feet[3 * leg + 1])
 
     def posture_support(self, leg: int, point: tuple[float, float]) -> tuple[float, float]:
         """Supporting direction (x, z) of the leg with its foot at ``point``."""
@@ -153,7 +155,7 @@ class Planner:
         """The swing from the leg's command to its rung; a wait where the rung is out of
         reach (the holding legs bring the body to the height this leg works at meanwhile:
         _hold_height), the gait stopped where no path reaches it."""
-        plan = self._swing_plan(leg, (feet, e, support))
+        plan = self._swing_plan(leg, self.ladder(feet, e, support, leg), feet)
         if plan is None:
             if self.cycle.role[leg] != LegRole.SWING:
                 self.cycle.role[leg] = LegRole.SWING
@@ -177,10 +179,11 @@ class Planner:
         kept as it is where no new path reaches the rung."""
         if not self.gait.swing_track or self.move.sub_tick % TRACK_TICKS:
             return
-        moved = math.dist(self.target(leg, feet, e, support), self.move.swing_target)
+        ladder = self.ladder(feet, e, support, leg)
+        moved = math.dist(self._target_on(ladder, leg, feet), self.move.swing_target)
         if moved <= self.gait.swing_track:
             return
-        plan = self._swing_plan(leg, (feet, e, support))
+        plan = self._swing_plan(leg, ladder, feet)
         if plan is None or not plan[0]:
             return
         self.cycle.events.append(
@@ -196,11 +199,12 @@ class Planner:
         self.cycle.role[leg] = LegRole.SWING
 
     def _swing_plan(
-        self, leg: int, sensed: tuple[Flat, Flat, Flat]
+        self, leg: int, ladder: LadderEstimate, feet: Flat
     ) -> tuple[list[Point], float, Point] | None:
-        """(corner points, clearance, target) of a swing from the leg's command; None if the
-        rung is out of reach, no points if no path reaches it."""
-        target = self.target(leg, *sensed)
+        """(corner points, clearance, target) of a swing from the leg's command to its rung
+        on ``ladder`` (the other hooks'); None if the rung is out of reach, no points if no
+        path reaches it."""
+        target = self._target_on(ladder, leg, feet)
         c = self.gait.clearance
         while (ap := self.hook_point(leg, target, c)) is None and c > self.gait.min_clearance:
             c -= 0.003
@@ -223,7 +227,11 @@ class Planner:
         far = self.hook_point(leg, target, c + 0.5 * side_c)
         entry = [far, ap] if far is not None else [ap]
         search = bool(self.gait.path_search)
-        near = self._rungs_near(leg, sensed) if search else []
+        k, y = self.cycle.rung[leg], feet[3 * leg + 1]
+        # The rungs it passes: the one it leaves, and the ladder's around it.
+        near = (
+            [self.move.rung_point, *(ladder.at(k + j, y) for j in (-1, 0, 1, 2))] if search else []
+        )
         clear = clear_of(here, ap, near, PASS_OVER_M)
         options = itertools.product((0.5, 0.75, 0.25), (1.25, 1.0, 0.8), (0.0, -1.0, 1.0))
         for f, wide, free in options:
@@ -239,14 +247,6 @@ class Planner:
                 if all(self.reachable(leg, p) for p in sample_path(pts, 0.01)):
                     return pts, c, target
         return [], c, target
-
-    def _rungs_near(self, leg: int, sensed: tuple[Flat, Flat, Flat]) -> list[Point]:
-        """(x, z) of the rungs a swing passes, in the leg's plane: the one it leaves, and the
-        ladder's around it as the other hooks locate them."""
-        feet = sensed[0]
-        ladder = self.ladder(*sensed, leg)
-        k, y = self.cycle.rung[leg], feet[3 * leg + 1]
-        return [self.move.rung_point, *(ladder.at(k + j, y) for j in (-1, 0, 1, 2))]
 
     def plan_approach(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         # The rung located again: the body has moved while the leg swung.
