@@ -40,6 +40,7 @@ import numpy as np
 from asterisk_logs.controllers.base import ControllerParams
 from asterisk_logs.controllers.footspace import FootSpaceController
 from asterisk_logs.controllers.state import ControllerState, state_values
+from asterisk_logs.gait.margin import spare_servos
 from asterisk_logs.gait.params import (
     ALIGN_STEP_RAD,
     PAIRS,
@@ -51,6 +52,7 @@ from asterisk_logs.gait.params import (
     lift_schedule,
 )
 from asterisk_logs.gait.planning import Planner
+from asterisk_logs.gait.pose import turn_foot, yaw_seen
 from asterisk_logs.gait.state import Cycle, Move
 from asterisk_logs.gait.transfer import LegTransfer
 from asterisk_logs.gait.workspace import crossover_window
@@ -166,6 +168,10 @@ class ClimbGait:
         if self.cycle.phase == GaitPhase.LIFT:
             return self._lift_step(q)
         feet, support = self._tk.forward(q_flat)
+        holding = [r == LegRole.STANCE for r in self.cycle.role]
+        p_d, q_cmd = self.cycle.p_d, self.cycle.q_cmd
+        spared = spare_servos(p_d, feet, q_flat, q_cmd, holding, spare=self.gait.servo_spare)
+        self.cycle.note_spared(spared)
         e = [a - b for a, b in zip(self.cycle.p_d, feet, strict=True)]
         if GaitPhase.LEFT <= self.cycle.phase <= GaitPhase.RIGHT and self.stop_reason is None:
             self.mover.transfer_tick(feet, support, e)
@@ -227,6 +233,8 @@ class ClimbGait:
         Distance: eq. (8), p_dx += K (d - p_x), on the holding legs that can push in x (their
         supporting direction within 60 deg of horizontal), only towards the base of the U (away
         from the base the hook would slide off its rung), and not beyond an x error of r.
+        Yaw: with loaded hooks on both sides, each loaded holding leg turns the body back by
+        ``pose_yaw`` of its yaw against the ladder per sample (:mod:`asterisk_logs.gait.pose`).
         Paused while a hook leaves or meets its rung, so the rung keeps still for it.
         """
         if LegRole.UNHOOK in self.cycle.role or LegRole.APPROACH in self.cycle.role:
@@ -237,6 +245,7 @@ class ClimbGait:
         sag = ladder.at(0, 0.0)[1] - self._hold_height()
         dz = -g.hold_gain_z * sag
         d = self.model.ladder.body_distance_m
+        turn = g.pose_yaw > 0 and yaw_seen(self.cycle.role, feet, e, g.release_error)
         for leg in range(N_LEGS):
             if self.cycle.role[leg] != LegRole.STANCE or leg in self.cycle.seating:
                 continue
@@ -262,6 +271,9 @@ class ClimbGait:
             if abs(s_dx) >= 0.5 and push * s_dx < 0 and abs(e[i]) < g.hold_error_limit and free:
                 self.cycle.p_d[i] += push
                 self.cycle.slack[leg] += abs(push)
+            if turn and loaded:
+                dx = -g.pose_yaw * ladder.x_y * feet[i + 1]
+                turn_foot(self.cycle.p_d, leg, (s_dx, s_dz), dx)
 
     def _seat_tick(self, feet: Flat, support: Flat, e: Flat) -> None:
         """Phase 1: every hook that carries no load presses onto the base of its U.

@@ -85,6 +85,7 @@ class GaitParams(ControllerParams):
     unload_ticks: float = param(40, "samples", MOVE + "shortest unload")
     hold_gain_x: float = param(0.1, "1", "paper eq. (8) gain K1x (IV-D), holding legs")
     hold_gain_z: float = param(0.05, "1", HOLD + "per sample, body height to its target")
+    pose_yaw: float = param(0.05, "1", HOLD + "per sample, share of the body's yaw turned back")
     hold_error_limit: float = param(0.020, "m", "paper r (IV-D): stop pushing at this error")
     hold_ticks: float = param(30, "samples", HOLD + "shortest phase 1")
     still_ticks: float = param(200, "samples", "paper IV-D: d_move = 0 for 200 samples first")
@@ -94,6 +95,9 @@ class GaitParams(ControllerParams):
     seat_travel: float = param(0.012, "m", HOLD + "phase 1: farthest press; 0: no presses")
     squeeze_error: float = param(0.003, "m", HOLD + "phase 1: a squeeze to let go; 0: never")
     press_still: float = param(5, "samples", HOLD + "phase 1: a press stands, proving it; 0: no")
+    servo_spare: float = param(
+        0.85, "1", HOLD + "share of the stall error a holding J2/J3 keeps under"
+    )
 
     #: Logs recorded before these parameters existed ran without them.
     legacy: ClassVar[dict[str, float]] = {
@@ -106,6 +110,8 @@ class GaitParams(ControllerParams):
         "align_roll": 0.0,
         "path_search": 0.0,
         "swing_track": 0.0,
+        "servo_spare": 0.0,
+        "pose_yaw": 0.0,
     }
 
     def __post_init__(self) -> None:
@@ -122,6 +128,15 @@ class GaitParams(ControllerParams):
                 f"squeeze_error {self.squeeze_error} m below release_error {self.release_error} m",
                 "give squeeze_error 0 (off) or at least release_error (a relieved leg lets its "
                 "load go down to release_error)",
+            )
+        if not 0 <= self.pose_yaw <= 1:
+            raise ParameterError(
+                f"pose_yaw = {self.pose_yaw}", "give a share per sample in [0, 1] (0: off)"
+            )
+        if not 0 <= self.servo_spare <= 1:
+            raise ParameterError(
+                f"servo_spare = {self.servo_spare}",
+                "give a share of the stall error in [0, 1] (0: off)",
             )
         if self.seat_wiggle < 0:
             raise ParameterError(f"seat_wiggle = {self.seat_wiggle}", "give >= 0 (0: off)")

@@ -67,6 +67,8 @@ class Cycle:
     j1_goal: dict[int, float] = field(default_factory=dict)
     #: Holding legs that let their internal load go (phase 1).
     squeezers: set[int] = field(default_factory=set)
+    #: Holding legs whose command gave way to a servo near stall in this phase (``servo_spare``).
+    spared: set[int] = field(default_factory=set)
     #: Gait events since the last drain (``/events``).
     events: list[str] = field(default_factory=list)
     #: Why the gait stopped ("done", "gait fault: ..."), or None.
@@ -78,7 +80,17 @@ class Cycle:
         self.lift_tick = 0
         self.phase_tick = -1
         self.pair_at = 0
+        self.spared.clear()
         self.events.append(f"gait: phase {phase.name.lower()} (cycle {self.climbed + 1})")
+
+    def note_spared(self, legs: list[int]) -> None:
+        """Say, once a phase, which holding legs gave way to a servo near stall."""
+        for leg in legs:
+            if leg not in self.spared:
+                self.spared.add(leg)
+                self.events.append(
+                    f"gait: leg {leg} holds a servo near stall: its command gives way"
+                )
 
     def fault(self, text: str) -> None:
         """Stop the gait: every leg holds where it is."""

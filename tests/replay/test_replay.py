@@ -214,7 +214,7 @@ def test_gait_parameters_added_later_replay_as_the_log_ran() -> None:
     assert gait.gait.seat_travel == 0.0 and gait.gait.free_travel == 0.0 and gait.gait.rungs == 2
     assert gait.gait.squeeze_error == 0.0
     assert (gait.gait.press_still, gait.gait.press_ladder, gait.gait.align_roll) == (0, 0, 0)
-    assert (gait.gait.path_search, gait.gait.swing_track) == (0, 0)
+    assert (gait.gait.path_search, gait.gait.swing_track, gait.gait.servo_spare) == (0, 0, 0)
     logged.append({"name": "seat_travel", "value": 0.01})
     gait = climb_gait(
         make_controller("proposed", default_model()), {"params": json.dumps(logged)}, {}

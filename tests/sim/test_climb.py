@@ -113,13 +113,42 @@ def test_the_printed_eq11_saturates_the_mid_lower_leg(model: RobotModel) -> None
 @pytest.mark.slow
 def test_two_lifts_of_340_mm_with_the_proposed_method(model: RobotModel) -> None:
     """What the proposed method reaches at 340 mm: two full lifts with every hook seated, and
-    no servo at stall (after the first lift legs 2 and 4 let go of the load they pull against
-    leg 3: squeeze_error; docs/gait.md)."""
+    no servo at stall. After the first lift legs 2 and 4 pull their rung against leg 3: they
+    let go of that load (squeeze_error), and a holding servo past 0.85 of its stall error
+    gives way (servo_spare), each enough on its own; without both, leg 3's J3 sits at stall
+    and leg 2 is caught on its rung (docs/gait.md#holding)."""
     s = _climb(model, "proposed", 2, 0.34).summary
     _criteria(s, 2, 0.34)
     assert s["saturated_servo_max_fraction"] <= 0.05
-    old = _climb(model, "proposed", 2, 0.34, gait={"squeeze_error": "0"}).summary
-    assert old["saturated_servo_max_fraction"] > 0.15  # leg 3's J3 at stall
+    spare = _climb(model, "proposed", 2, 0.34, gait={"squeeze_error": "0"}).summary
+    _criteria(spare, 2, 0.34)
+    assert spare["saturated_servo_max_fraction"] <= 0.05
+    old = _climb(model, "proposed", 2, 0.34, gait={"squeeze_error": "0", "servo_spare": "0"})
+    assert old.summary["saturated_servo_max_fraction"] > 0.15  # leg 3's J3 at stall
+
+
+@pytest.mark.slow
+def test_a_holding_servo_gives_way_short_of_its_stall(model: RobotModel) -> None:
+    """Proposed at 350 mm (ideal servos): while leg 0 is off its rung, leg 3's J3 alone carries
+    the weight; without servo_spare it sits at stall for more than 15 % of the climb, with it
+    the climb meets the criteria (docs/gait.md#holding)."""
+    old = _climb(model, "proposed", 3, 0.35, gait={"servo_spare": "0"}).summary
+    assert old["saturated_servo_max_fraction"] > 0.15
+    s = _climb(model, "proposed", 3, 0.35).summary
+    _criteria(s, 3, 0.35)
+    assert s["saturated_servo_max_fraction"] <= 0.05
+
+
+@pytest.mark.slow
+def test_the_holding_legs_turn_the_body_back_for_an_unhook(model: RobotModel) -> None:
+    """Previous-text at 345 mm (ideal servos): the body yaws about 8 deg while leg 5 moves, and
+    without pose_yaw leg 4's U binds its rung on every unhooking try; with it the climb meets
+    the criteria (docs/gait.md#holding)."""
+    old = _climb(model, "previous-text", 3, 0.345, gait={"pose_yaw": "0"}).summary
+    assert old["gait_stop"] == "gait fault: leg 4 caught on its rung while unhooking, on every try"
+    s = _climb(model, "previous-text", 3, 0.345).summary
+    _criteria(s, 3, 0.345)
+    assert s["saturated_servo_max_fraction"] <= 0.05
 
 
 @pytest.mark.slow
