@@ -81,7 +81,7 @@ ROBUST_CLIMBS = [
     ("proposed", 0.285, True, None),
     ("previous-text", 0.27, True, None),
     ("proposed", 0.30, True, 4),
-    ("previous-text", 0.30, True, 5),
+    ("previous-text", 0.30, True, 4),
 ]
 
 
@@ -102,12 +102,16 @@ def test_three_rungs(
 @pytest.mark.slow
 def test_the_printed_eq11_saturates_the_mid_lower_leg(model: RobotModel) -> None:
     """The previous method with eq. (11)'s printed tracking-error term (its default) leaves
-    leg 3 carrying the robot after each lift: the gait still climbs, but leg 3's J3 is at
-    stall torque for more than 10 % of the climb (docs/gait.md); the text's reading
+    leg 3 carrying the robot after each lift: with the gait holding its commands as they are
+    (servo_spare 0) it still climbs, but leg 3's J3 is at stall torque for more than 10 % of
+    the climb; the servo spare gives way to it (docs/gait.md). The text's reading
     (previous-text) shares the load and climbs with no servo at stall."""
-    s = _climb(model, "previous", 3).summary
+    s = _climb(model, "previous", 3, gait={"servo_spare": "0"}).summary
     _criteria(s, 3, 0.3)
     assert s["saturated_servo_max_fraction"] > 0.10
+    s = _climb(model, "previous", 3).summary
+    _criteria(s, 3, 0.3)
+    assert s["saturated_servo_max_fraction"] <= 0.05
 
 
 @pytest.mark.slow
