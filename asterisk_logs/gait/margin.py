@@ -5,12 +5,16 @@ the factory setting); farther, its torque stays there and a command farther out 
 While one leg moves, the weight and the hooks' couple can ask more of a holding leg's J2 or J3
 than that: leg 3's J3 at 335-350 mm while leg 0 is off its rung, where only leg 3's supporting
 direction points up. Such a servo then sits at stall, and the load it cannot take rests on
-the hooks across their U's instead (a lower hook pressed on a prong cannot leave its rung).
+the hooks across their U's instead (a lower hook pressed on a plate cannot leave its rung).
 
 :func:`spare_servos` gives way: the command of a holding leg whose J2 or J3 error passes
 ``servo_spare`` of the stall error moves back towards the measured foot by :data:`SPARE_GAIN`
-of the excess per sample. The servo then gives slightly less than its stall torque, the body
-settles by a few tenths of a mm, and the other legs' compliance takes the rest.
+of the excess per sample. The servo then gives slightly less than its stall torque, and the
+other legs' compliance takes the rest.
+
+The stall error is the factory slope's: a robot whose servos are set to another compliance
+slope (``[compliance]`` of its configuration) gives way at ``servo_spare`` times 32 / slope
+of its own stall error.
 """
 
 from __future__ import annotations
