@@ -245,13 +245,14 @@ class ClimbGait:
         sag = ladder.at(0, 0.0)[1] - self._hold_height()
         dz = -g.hold_gain_z * sag
         d = self.model.ladder.body_distance_m
-        turn = g.pose_yaw > 0 and yaw_seen(self.cycle.role, feet, e, g.release_error)
+        load = [math.hypot(e[3 * k], e[3 * k + 2]) > g.release_error for k in range(N_LEGS)]
+        turn = g.pose_yaw > 0 and yaw_seen(self.cycle.role, feet, load)
         for leg in range(N_LEGS):
             if self.cycle.role[leg] != LegRole.STANCE or leg in self.cycle.seating:
                 continue
             i = 3 * leg
             s_dx, s_dz = support[2 * leg], support[2 * leg + 1]
-            loaded = math.hypot(e[i], e[i + 2]) > g.release_error
+            loaded = load[leg]
             if leg in self.cycle.squeezers:  # lets its load go, and holds
                 if loaded:
                     self.cycle.p_d[i] -= RELIEF_GAIN * e[i]

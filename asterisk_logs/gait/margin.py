@@ -19,18 +19,18 @@ of its own stall error.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 from asterisk_logs.backend import Compliance
+from asterisk_logs.dynamixel.table import RAD_PER_COUNT
 from asterisk_logs.geometry import N_LEGS
 from asterisk_logs.legmath import Flat
 
 __all__ = ["SPARE_GAIN", "STALL_ERROR_RAD", "spare_servos"]
 
 #: The error at which a DX-117 at its factory compliance slope gives its stall torque [rad]:
-#: 32 counts of 300/1023 deg (e-manual; the margin's 1 count comes on top in the real servo).
-STALL_ERROR_RAD = math.radians(Compliance().slope * 300.0 / 1023.0)
+#: 32 counts of 0.29 deg (e-manual; the margin's 1 count comes on top in the real servo).
+STALL_ERROR_RAD = Compliance().slope * RAD_PER_COUNT
 #: Per sample, the share of a joint error's excess over the limit that the command gives up.
 SPARE_GAIN = 0.2
 

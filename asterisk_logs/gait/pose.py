@@ -12,7 +12,6 @@ x, so the holding legs' commands move that way, a share of the turn per sample.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 from asterisk_logs.geometry import N_LEGS
@@ -26,16 +25,14 @@ __all__ = ["SIDE_Y_M", "turn_foot", "yaw_seen"]
 SIDE_Y_M = 0.02
 
 
-def yaw_seen(role: Sequence[LegRole], feet: Flat, e: Flat, release_error: float) -> bool:
-    """Whether the ladder estimate sees the body's yaw: loaded holding hooks on both sides
-    (with hooks on one side only, the estimate's prior keeps the yaw near 0)."""
-    sides = set()
-    for leg in range(N_LEGS):
-        i = 3 * leg
-        y = feet[i + 1]
-        loaded = math.hypot(e[i], e[i + 2]) > release_error
-        if role[leg] == LegRole.STANCE and loaded and abs(y) > SIDE_Y_M:
-            sides.add(y > 0)
+def yaw_seen(role: Sequence[LegRole], feet: Flat, loaded: Sequence[bool]) -> bool:
+    """Whether the ladder estimate sees the body's yaw: ``loaded`` holding hooks on both
+    sides (with hooks on one side only, the estimate's prior keeps the yaw near 0)."""
+    sides = {
+        feet[3 * leg + 1] > 0
+        for leg in range(N_LEGS)
+        if role[leg] == LegRole.STANCE and loaded[leg] and abs(feet[3 * leg + 1]) > SIDE_Y_M
+    }
     return len(sides) == 2
 
 

@@ -18,8 +18,6 @@ from asterisk_logs.gait.swing import LadderEstimate
 from asterisk_logs.geometry import RobotModel
 from asterisk_logs.phases import GaitPhase, LegRole
 
-RELEASE = GaitParams().release_error
-
 
 def _feet(model: RobotModel) -> list[float]:
     g = ClimbGait(make_controller("proposed", model))
@@ -34,19 +32,16 @@ def test_the_yaw_is_seen_with_loaded_hooks_on_both_sides(model: RobotModel) -> N
     middle = [leg for leg, y in sides.items() if abs(y) <= 0.02]
     assert sorted(middle) == [0, 3] and len(right) == len(left) == 2
 
-    def loaded(legs: list[int]) -> list[float]:
-        e = [0.0] * 18
-        for leg in legs:
-            e[3 * leg + 2] = 2 * RELEASE
-        return e
+    def loaded(legs: list[int]) -> list[bool]:
+        return [leg in legs for leg in range(6)]
 
     stance = [LegRole.STANCE] * 6
-    assert yaw_seen(stance, feet, loaded([right[0], left[0]]), RELEASE)
-    assert not yaw_seen(stance, feet, loaded([*right, *middle]), RELEASE)  # one side only
-    assert not yaw_seen(stance, feet, loaded([]), RELEASE)  # nothing loaded
+    assert yaw_seen(stance, feet, loaded([right[0], left[0]]))
+    assert not yaw_seen(stance, feet, loaded([*right, *middle]))  # one side only
+    assert not yaw_seen(stance, feet, loaded([]))  # nothing loaded
     moving = list(stance)
     moving[left[0]] = moving[left[1]] = LegRole.SWING
-    assert not yaw_seen(moving, feet, loaded([right[0], *left]), RELEASE)
+    assert not yaw_seen(moving, feet, loaded([right[0], *left]))
 
 
 @pytest.mark.parametrize(
