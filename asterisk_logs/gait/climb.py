@@ -229,7 +229,11 @@ class ClimbGait:
         cycle started on stays in :attr:`hold_window_m` in the body frame (ladder estimate):
         their compliance lets the body sag under the load a released leg gives up, and the
         upper legs leave that rung and the lower legs reach it only in a window a few mm high
-        (III-C, Fig. 3; :func:`asterisk_logs.gait.workspace.crossover_window`).
+        (III-C, Fig. 3; :func:`asterisk_logs.gait.workspace.crossover_window`). They stop at
+        an error of r, except in a swing that had to wait for its rung to come into reach
+        (``reach_press``: the body sagged as the leg let go, and the legs that could lift it
+        were past r); a servo near stall gives way all the same
+        (:func:`asterisk_logs.gait.margin.spare_servos`).
         Distance: eq. (8), p_dx += K (d - p_x), on the holding legs that can push in x (their
         supporting direction within 60 deg of horizontal), only towards the base of the U (away
         from the base the hook would slide off its rung), and not beyond an x error of r.
@@ -247,6 +251,7 @@ class ClimbGait:
         d = self.model.ladder.body_distance_m
         load = [math.hypot(e[3 * k], e[3 * k + 2]) > g.release_error for k in range(N_LEGS)]
         turn = g.pose_yaw > 0 and yaw_seen(self.cycle.role, feet, load)
+        past_r = bool(g.reach_press) and self.move.reach_wait and LegRole.SWING in self.cycle.role
         for leg in range(N_LEGS):
             if self.cycle.role[leg] != LegRole.STANCE or leg in self.cycle.seating:
                 continue
@@ -265,7 +270,8 @@ class ClimbGait:
             free = limit <= 0 or self.cycle.slack[leg] < limit
             # A foot moved towards the base of its U presses the rung and moves the body; moved
             # the other way, or along the U, it would only slide its hook on the rung.
-            if abs(s_dz) >= 0.5 and dz * s_dz < 0 and abs(e[i + 2]) < g.hold_error_limit and free:
+            z_room = past_r or abs(e[i + 2]) < g.hold_error_limit
+            if abs(s_dz) >= 0.5 and dz * s_dz < 0 and z_room and free:
                 self.cycle.p_d[i + 2] += dz
                 self.cycle.slack[leg] += abs(dz)
             push = g.hold_gain_x * (d - feet[i])

@@ -87,6 +87,7 @@ class GaitParams(ControllerParams):
     hold_gain_z: float = param(0.05, "1", HOLD + "per sample, body height to its target")
     pose_yaw: float = param(0.05, "1", HOLD + "per sample, share of the body's yaw turned back")
     hold_error_limit: float = param(0.020, "m", "paper r (IV-D): stop pushing at this error")
+    reach_press: float = param(1, "1", HOLD + "1: height presses pass r while a swing waits")
     hold_ticks: float = param(30, "samples", HOLD + "shortest phase 1")
     still_ticks: float = param(200, "samples", "paper IV-D: d_move = 0 for 200 samples first")
     settle_ticks: float = param(60, "samples", HOLD + "after the lift, onto the transfer height")
@@ -112,6 +113,7 @@ class GaitParams(ControllerParams):
         "swing_track": 0.0,
         "servo_spare": 0.0,
         "pose_yaw": 0.0,
+        "reach_press": 0.0,
     }
 
     def __post_init__(self) -> None:

@@ -154,7 +154,8 @@ class Planner:
     def plan_swing(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         """The swing from the leg's command to its rung; a wait where the rung is out of
         reach (the holding legs bring the body to the height this leg works at meanwhile:
-        _hold_height), the gait stopped where no path reaches it."""
+        _hold_height, pressing past r: ``reach_press``), the gait stopped where no path
+        reaches it."""
         plan = self._swing_plan(leg, self.ladder(feet, e, support, leg), feet)
         if plan is None:
             if self.cycle.role[leg] != LegRole.SWING:
@@ -162,6 +163,7 @@ class Planner:
                 self.move.sub_tick = 0
             self.move.path = []
             self.move.replan = True
+            self.move.reach_wait = True
             if self.move.sub_tick > self.gait.timeout_ticks:
                 self.cycle.fault(f"leg {leg}: {self.goal(leg)} stays out of reach")
             return

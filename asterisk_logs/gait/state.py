@@ -130,6 +130,8 @@ class Move:
     path: list[Point] = field(default_factory=list)
     #: The swing must be planned (again) from where the foot is.
     replan: bool = False
+    #: The swing waited for its rung to come into reach (``reach_press``).
+    reach_wait: bool = False
     #: Swinging strikes so far.
     strikes: int = 0
     #: Swing: the rung (x, z) located when the path was planned.

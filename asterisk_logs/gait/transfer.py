@@ -63,6 +63,7 @@ class LegTransfer:
             self.move.sub_tick = 0
             self.move.quiet = 0
             self.move.strikes = 0
+            self.move.reach_wait = False
             self.move.catch_side = 1.0
             self.move.catch_base = 0.0
         elif role == LegRole.UNLOAD:
