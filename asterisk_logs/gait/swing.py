@@ -17,12 +17,16 @@ the next rung, from where it approaches the rung against s_d until the hook seat
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from asterisk_logs.kinematics import FloatArray
 
 __all__ = ["PASS_OVER_M", "LadderEstimate", "locate_ladder", "sample_path", "swing_waypoints"]
 
@@ -84,28 +88,42 @@ def locate_ladder(
     """
     if not seated:
         raise ValueError("locating the ladder needs at least one seated hook")
-    w0 = np.array([f[7] for f in seated], dtype=np.float64)
-    y = np.array([f[1] for f in seated])
-    kl = np.array([f[3] * spacing for f in seated], dtype=np.float64)
-    ux = np.array([f[4] for f in seated])
-    uz = np.array([f[5] for f in seated])
-    proj = ux * np.array([f[0] for f in seated]) + uz * np.array([f[2] for f in seated])
-    proj += np.array([f[6] for f in seated])
+    # The gait asks again for the ladder of the same hooks (several moves in one tick, and
+    # ticks on which no reading changes): the same entries, to the bit, give the same fit.
+    return _fit(np.array(seated, dtype=np.float64).tobytes(), spacing)
+
+
+@functools.lru_cache(maxsize=16)
+def _fit(entries: bytes, spacing: float) -> LadderEstimate:
+    """:func:`locate_ladder` on its entries, the rows of an (n, 8) float64 array's bytes."""
+    table: FloatArray = np.frombuffer(entries, dtype=np.float64).reshape(-1, 8)
+    x, y, z, rung, ux, uz, offset, w0 = table.T
+    kl = rung * spacing
+    proj = ux * x + uz * z
+    proj += offset
     # Prior: the body square to the ladder, each tilt 0 +- _TILT_SD, against entries good to
     # _ENTRY_SD (a pseudo-observation per tilt, weighted by the ratio of the two).
     ridge = _ENTRY_SD / _TILT_SD
     reg = ridge * np.array([[0, 1, 0, 0, 0], [0, 0, 1, 0, 0], [0, 0, 0, 0, 1]], float)
+    # u·rung = ux (x0 + x_y y + x_k kl) + uz (z0 + z_y y + z_k kl)
+    a = np.column_stack((ux, ux * y, ux * kl, uz, uz * y))
+    n = len(table)
+    lhs = np.empty((n + 3, 5))
+    lhs[n:] = reg
+    rhs = np.zeros(n + 3)
     z_k = 1.0
-    sol = np.zeros(5)
     w = w0.copy()
+    last = b""  # (the first round always runs)
     for _ in range(_ROUNDS):
-        # u·rung = ux (x0 + x_y y + x_k kl) + uz (z0 + z_y y + z_k kl)
-        a = np.column_stack((ux, ux * y, ux * kl, uz, uz * y))
-        b = proj - uz * z_k * kl
-        sw = np.sqrt(w)[:, None]
-        sol = np.linalg.lstsq(
-            np.vstack((a * sw, reg)), np.concatenate((b * sw[:, 0], np.zeros(3))), rcond=None
-        )[0]
+        # A round on the last round's weights and z_k, to the bit, would repeat it: done.
+        inputs = w.tobytes() + struct.pack("d", z_k)
+        if inputs == last:
+            break
+        last = inputs
+        sw = np.sqrt(w)
+        np.multiply(a, sw[:, None], out=lhs[:n])
+        np.multiply(proj - uz * z_k * kl, sw, out=rhs[:n])
+        sol = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
         z_k = math.sqrt(max(1.0 - float(sol[2]) ** 2, 0.0))
         r = np.abs(a @ sol + uz * z_k * kl - proj)
         w = w0 * np.minimum(1.0, (_ROBUST_M / np.maximum(r, 1e-12)) ** 2)
