@@ -17,6 +17,7 @@ from asterisk_logs.backend import CONTROL_PERIOD_NS, Compliance, Reading
 from asterisk_logs.geometry import N_JOINTS, N_LEGS
 from asterisk_logs.kinematics import FloatArray, IntArray
 from sim.mjcf import HOOK_PARTS, Scene, to_mjcf
+from sim.servo import ServoBank
 
 __all__ = ["SimBackend", "Truth"]
 
@@ -83,6 +84,12 @@ class SimBackend:
         self._servo = scene.servo
         #: Each servo's spring over the nominal one (a perturbed scene's spread of units).
         self._stiffness = scene.stiffness().reshape(-1)
+        self._bank = ServoBank(self._servo, self._stiffness)
+        self._bank.set_goal(self._goal)
+        # The joints' entries of qpos, qvel and ctrl: slices (views) where they run in order.
+        self._qsel, self._vsel, self._csel = (
+            _index(a) for a in (self._qadr, self._vadr, self._act)
+        )
         self._apply_gains()
         self._set_ctrl()
         mujoco.mj_forward(m, self.data)
@@ -93,14 +100,12 @@ class SimBackend:
     def read(self) -> Reading:
         """Joint angles (quantised to counts in realistic mode), velocities, actuator torques."""
         d = self.data
-        q = d.qpos[self._qadr]
-        if self._servo.realistic:
-            q = self._servo.quantise(q)
+        q = d.qpos[self._qsel]
         return Reading(
             t_ns=self._t_ns,
-            q=np.array(q).reshape(_SHAPE),
-            dq=np.array(d.qvel[self._vadr]).reshape(_SHAPE),
-            effort=np.array(d.actuator_force[self._act]).reshape(_SHAPE),
+            q=(self._bank.quantise(q) if self._servo.realistic else np.array(q)).reshape(_SHAPE),
+            dq=np.array(d.qvel[self._vsel]).reshape(_SHAPE),
+            effort=np.array(d.actuator_force[self._csel]).reshape(_SHAPE),
             fresh=np.ones(_SHAPE, dtype=bool),
         )
 
@@ -110,6 +115,7 @@ class SimBackend:
         if goal.shape != (N_LEGS * N_JOINTS,) or not np.all(np.isfinite(goal)):
             raise ValueError("q_cmd must be 18 finite joint angles")
         self._goal = np.clip(goal, self._lo, self._hi)
+        self._bank.set_goal(self._goal)
         self._set_ctrl()
 
     @property
@@ -120,7 +126,9 @@ class SimBackend:
     def set_compliance(self, compliance: Compliance) -> None:
         """Change every servo's compliance (the spring rate of the ideal mode follows the slope)."""
         self._servo = dataclasses.replace(self._servo, compliance=compliance)
+        self._bank = ServoBank(self._servo, self._stiffness)
         self._apply_gains()
+        self._bank.set_goal(self._goal)
 
     def wait_period(self) -> None:
         """Advance the physics by one control period."""
@@ -195,7 +203,12 @@ class SimBackend:
     def _set_ctrl(self) -> None:
         d = self.data
         if self._servo.realistic:
-            seen = self._servo.quantise(d.qpos[self._qadr])
-            d.ctrl[self._act] = self._servo.torque(self._goal, seen, self._stiffness)
+            d.ctrl[self._csel] = self._bank.torque(d.qpos[self._qsel])
         else:
-            d.ctrl[self._act] = self._goal
+            d.ctrl[self._csel] = self._goal
+
+
+def _index(addresses: IntArray) -> slice | IntArray:
+    """A slice for addresses that run in order (indexing with it gives a view), else them."""
+    a = [int(i) for i in addresses]
+    return slice(a[0], a[-1] + 1) if a == list(range(a[0], a[0] + len(a))) else addresses

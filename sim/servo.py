@@ -22,7 +22,7 @@ from asterisk_logs.backend import Compliance
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.kinematics import FloatArray
 
-__all__ = ["RAD_PER_COUNT", "ServoModel"]
+__all__ = ["RAD_PER_COUNT", "ServoBank", "ServoModel"]
 
 #: DX-117 position resolution: 1023 counts over 300° (e-manual) [rad/count].
 RAD_PER_COUNT = math.radians(300.0 / 1023.0)
@@ -66,17 +66,83 @@ class ServoModel:
     ) -> FloatArray:
         """Realistic-mode torque [N·m] for goal and (quantised) seen angles, any shape;
         ``stiffness`` scales each servo's slope (a unit stiffer or softer than the nominal)."""
-        err_counts = (goal - seen) / RAD_PER_COUNT
-        mag = np.abs(err_counts) - self.compliance.margin
-        ramp = mag * (self.stall_torque_nm / self.compliance.slope) * stiffness
-        punch = self.compliance.punch / 1023.0 * self.stall_torque_nm
-        out = np.minimum(np.maximum(ramp, punch), self.stall_torque_nm)
-        out = np.where(mag > 0.0, out, 0.0)
-        result: FloatArray = np.copysign(out, err_counts)
-        return result
+        shape = np.broadcast_shapes(np.shape(goal), np.shape(seen))
+        err, mag = np.empty(shape), np.empty(shape)
+        out: FloatArray = np.empty(np.broadcast_shapes(err.shape, np.shape(stiffness)))
+        self._torque_into(goal, seen, stiffness, err, mag, out)
+        return out
+
+    def _torque_into(  # noqa: PLR0917 (the law and its three buffers)
+        self,
+        goal: FloatArray,
+        seen: FloatArray,
+        stiffness: FloatArray | float,
+        err: FloatArray,
+        mag: FloatArray,
+        out: FloatArray,
+    ) -> None:
+        """:meth:`torque` into ``out``, with ``err`` and ``mag`` (goal's and seen's shape) for
+        the error [counts] and its excess over the margin: no array allocated for the result."""
+        np.subtract(goal, seen, out=err)
+        np.divide(err, RAD_PER_COUNT, out=err)
+        np.absolute(err, out=mag)
+        np.subtract(mag, self.compliance.margin, out=mag)
+        np.multiply(mag, self.stall_torque_nm / self.compliance.slope, out=out)
+        np.multiply(out, stiffness, out=out)  # the ramp
+        np.maximum(out, self.compliance.punch / 1023.0 * self.stall_torque_nm, out=out)
+        np.minimum(out, self.stall_torque_nm, out=out)
+        np.copyto(out, 0.0, where=np.logical_not(np.greater(mag, 0.0)))  # the dead band
+        np.copysign(out, err, out=out)
 
     @staticmethod
     def quantise(q: FloatArray) -> FloatArray:
         """Angles as the encoder reports them: whole counts about count 512 (= 0 rad)."""
         result: FloatArray = np.round(q / RAD_PER_COUNT) * RAD_PER_COUNT
         return result
+
+
+class ServoBank:
+    """The realistic servos of a robot (18) in a physics step: :meth:`ServoModel.torque` of
+    the angles they see, in preallocated buffers (numpy's allocations and wrappers cost more
+    than the arithmetic on 18 values). While the encoder counts and the goals stay the same,
+    so do the torques: they are kept, not recomputed."""
+
+    def __init__(self, servo: ServoModel, stiffness: FloatArray) -> None:
+        self._servo = servo
+        self._stiffness = np.asarray(stiffness, dtype=np.float64)
+        n = self._stiffness.shape
+        self._goal = np.zeros(n)
+        self._counts = np.empty(n)
+        self._seen = np.empty(n)
+        self._err = np.empty(n)
+        self._mag = np.empty(n)
+        self._torque = np.zeros(n)
+        self._key = b""  # the counts the kept torques are for (b"": none)
+
+    def set_goal(self, goal: FloatArray) -> None:
+        """The goal positions [rad] from now on."""
+        self._goal[...] = goal
+        self._key = b""
+
+    @staticmethod
+    def quantise(q: FloatArray) -> FloatArray:
+        """:meth:`ServoModel.quantise` of an array (the same operations) into one new array."""
+        seen: FloatArray = np.divide(q, RAD_PER_COUNT)
+        seen.round(out=seen)
+        np.multiply(seen, RAD_PER_COUNT, out=seen)
+        return seen
+
+    def torque(self, q: FloatArray) -> FloatArray:
+        """The torques [N·m] for the true angles ``q`` [rad] (quantised as
+        :meth:`ServoModel.quantise`); a buffer of the bank's, overwritten by the next call."""
+        counts = self._counts
+        np.divide(q, RAD_PER_COUNT, out=counts)
+        counts.round(out=counts)
+        key = counts.tobytes()
+        if key != self._key:
+            np.multiply(counts, RAD_PER_COUNT, out=self._seen)
+            self._servo._torque_into(
+                self._goal, self._seen, self._stiffness, self._err, self._mag, self._torque
+            )
+            self._key = key
+        return self._torque
