@@ -8,6 +8,7 @@ the same scene and the same commands give the same bits.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from dataclasses import dataclass
 
 import mujoco
@@ -73,6 +74,7 @@ class SimBackend:
                 self._hook_leg[m.geom(f"leg{i}/hook_{part}").id] = i
         for k in range(scene.n_rungs):
             self._rung_of[m.geom(f"rung{k}").id] = k
+        self._contact_pairs()
         self._foot_site = np.array([m.site(f"leg{i}/foot").id for i in range(N_LEGS)])
         self._hook_base = np.array([m.geom(f"leg{i}/hook_base").id for i in range(N_LEGS)])
         if q_start is None:
@@ -94,7 +96,6 @@ class SimBackend:
         self._set_ctrl()
         mujoco.mj_forward(m, self.data)
         self._t_ns = 0
-        self._f6 = np.zeros(6)
 
     # ------------------------------------------------------------ protocol
     def read(self) -> Reading:
@@ -162,20 +163,14 @@ class SimBackend:
 
     def truth(self) -> Truth:
         """Body pose, per-hook contact forces and touched rungs now."""
-        m, d = self.model, self.data
-        force = np.zeros((N_LEGS, 3))
-        rung = np.full(N_LEGS, -1)
-        for c in range(d.ncon):
-            con = d.contact[c]
-            g1, g2 = int(con.geom1), int(con.geom2)
-            leg, other, sign = self._hook_leg[g2], g1, 1.0  # the force on geom2 from geom1
-            if leg < 0:
-                leg, other, sign = self._hook_leg[g1], g2, -1.0
-            if leg < 0 or self._rung_of[other] < 0:
-                continue
-            mujoco.mj_contactForce(m, d, c, self._f6)
-            force[leg] += sign * (con.frame.reshape(3, 3).T @ self._f6[:3])
-            k = int(self._rung_of[other])
+        d = self.data
+        force = [[0.0, 0.0, 0.0] for _ in range(N_LEGS)]
+        rung = [-1] * N_LEGS
+        for (leg, k, sign), f in self._hook_contacts():
+            row = force[leg]  # += sign * f, as numpy did it on the row
+            row[0] += sign * f[0]
+            row[1] += sign * f[1]
+            row[2] += sign * f[2]
             rung[leg] = k if rung[leg] < 0 else min(rung[leg], k)
         quat = np.array(d.xquat[self._body])
         feet = d.site_xpos[self._foot_site]  # a copy (fancy index): each hook centre
@@ -184,15 +179,50 @@ class SimBackend:
             t_ns=self._t_ns,
             body_pos=np.array(d.xpos[self._body]),
             body_quat=quat,
-            foot_force=force,
-            hook_rung=rung,
-            tilt_rad=float(np.arccos(np.clip(z_axis[2], -1.0, 1.0))),
+            foot_force=np.array(force),
+            hook_rung=np.array(rung),
+            # min/max as np.clip's (the same bits); np.clip costs more than the rest on a scalar
+            tilt_rad=float(np.arccos(min(max(float(z_axis[2]), -1.0), 1.0))),
             hook_centre=feet[:, ::2],  # (x, z): the rungs run along y
             hook_base=d.geom_xpos[self._hook_base][:, ::2],
             hook_y=feet[:, 1],
         )
 
     # ------------------------------------------------------------ internals
+    def _hook_contacts(self) -> list[tuple[tuple[int, int, float], list[float]]]:
+        """Per contact of a hook with a rung, in MuJoCo's order: (leg, rung, sign) and the force
+        between them (world frame) [N]; the force on the hook is sign x that."""
+        n = self.data.ncon
+        if not n:
+            return []
+        con = self.data.contact
+        which = self._pair[con.geom1, con.geom2].tolist()
+        hits = [c for c in range(n) if which[c] >= 0]
+        if not hits:
+            return []
+        m, d = self.model, self.data
+        f6 = np.empty((len(hits), 6))
+        for row, c in zip(f6, hits, strict=True):
+            mujoco.mj_contactForce(m, d, c, row)
+        # Each contact frame's transpose times its force: the stacked matmul makes the gemv call
+        # of frame.reshape(3, 3).T @ f6[:3] per contact (the same strides, the same bits).
+        frames = con.frame[hits].reshape(-1, 3, 3).transpose(0, 2, 1)
+        world = (frames @ f6[:, :3, None])[:, :, 0].tolist()
+        return [(self._pairs[which[c]], f) for c, f in zip(hits, world, strict=True)]
+
+    def _contact_pairs(self) -> None:
+        """``_pair[g1, g2]``: for a contact of geoms g1, g2, the index in ``_pairs`` of its
+        (leg, rung, sign) if it is a hook's on a rung, else -1. Sign +1: geom2 is the hook (the
+        force on geom2 from geom1 is the hook's), -1: geom1 is."""
+        hooks, rungs = np.flatnonzero(self._hook_leg >= 0), np.flatnonzero(self._rung_of >= 0)
+        self._pairs: list[tuple[int, int, float]] = []
+        self._pair = np.full((len(self._hook_leg),) * 2, -1)
+        for h, r in itertools.product(hooks.tolist(), rungs.tolist()):
+            leg, k = int(self._hook_leg[h]), int(self._rung_of[r])
+            for g1, g2, sign in ((r, h, 1.0), (h, r, -1.0)):
+                self._pair[g1, g2] = len(self._pairs)
+                self._pairs.append((leg, k, sign))
+
     def _apply_gains(self) -> None:
         if self._servo.realistic:
             return
