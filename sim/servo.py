@@ -20,7 +20,7 @@ import numpy as np
 
 from asterisk_logs.backend import Compliance
 from asterisk_logs.errors import ParameterError
-from asterisk_logs.kinematics import FloatArray
+from asterisk_logs.kinematics import FloatArray, IntArray
 
 __all__ = ["RAD_PER_COUNT", "ServoBank", "ServoModel"]
 
@@ -104,8 +104,8 @@ class ServoModel:
 class ServoBank:
     """The realistic servos of a robot (18) in a physics step: :meth:`ServoModel.torque` of
     the angles they see, in preallocated buffers (numpy's allocations and wrappers cost more
-    than the arithmetic on 18 values). While the encoder counts and the goals stay the same,
-    so do the torques: they are kept, not recomputed."""
+    than the arithmetic on 18 values). Between two steps the encoder counts of most servos stay
+    the same, and so do their torques: only the others' are computed again, on floats."""
 
     def __init__(self, servo: ServoModel, stiffness: FloatArray) -> None:
         self._servo = servo
@@ -113,16 +113,28 @@ class ServoBank:
         n = self._stiffness.shape
         self._goal = np.zeros(n)
         self._counts = np.empty(n)
+        #: The counts' bits, to compare them exactly (a view of _counts).
+        self._bits: IntArray = self._counts.view(np.int64)
+        self._kept: list[int] = []  # the bits of the counts the torques are for ([]: none)
         self._seen = np.empty(n)
         self._err = np.empty(n)
         self._mag = np.empty(n)
         self._torque = np.zeros(n)
-        self._key = b""  # the counts the kept torques are for (b"": none)
+        c = servo.compliance
+        self._law = (
+            servo.stall_torque_nm / c.slope,
+            c.margin,
+            c.punch / 1023.0 * servo.stall_torque_nm,
+            servo.stall_torque_nm,
+        )
+        #: The goals and stiffnesses as floats, for _recompute.
+        self._floats = ([float(v) for v in self._goal], [float(v) for v in self._stiffness])
 
     def set_goal(self, goal: FloatArray) -> None:
         """The goal positions [rad] from now on."""
         self._goal[...] = goal
-        self._key = b""
+        self._floats = ([float(v) for v in self._goal], self._floats[1])
+        self._kept = []
 
     @staticmethod
     def quantise(q: FloatArray) -> FloatArray:
@@ -138,11 +150,42 @@ class ServoBank:
         counts = self._counts
         np.divide(q, RAD_PER_COUNT, out=counts)
         counts.round(out=counts)
-        key = counts.tobytes()
-        if key != self._key:
+        bits: list[int] = self._bits.tolist()
+        kept = self._kept
+        if bits == kept:
+            return self._torque
+        changed = (
+            [j for j, (now, was) in enumerate(zip(bits, kept, strict=True)) if now != was]
+            if kept
+            else None  # new goals
+        )
+        if changed is not None and len(changed) <= _FEW_CHANGED:
+            self._recompute(changed, counts)
+        else:  # all at once
             np.multiply(counts, RAD_PER_COUNT, out=self._seen)
             self._servo._torque_into(
                 self._goal, self._seen, self._stiffness, self._err, self._mag, self._torque
             )
-            self._key = key
+        self._kept = bits
         return self._torque
+
+    def _recompute(self, servos: list[int], counts: FloatArray) -> None:
+        """:meth:`ServoModel._torque_into`'s operations on the floats of ``servos``: the same
+        IEEE operations, the same bits (max/min as numpy's; a zero's sign is copysign's)."""
+        gain, margin, punch, stall = self._law
+        goal, stiffness = self._floats
+        out = self._torque
+        for j in servos:
+            err = (goal[j] - float(counts[j]) * RAD_PER_COUNT) / RAD_PER_COUNT
+            mag = abs(err) - margin
+            if mag > 0.0:
+                t = mag * gain * stiffness[j]
+                t = t if t >= punch or math.isnan(t) else punch
+                t = t if t <= stall or math.isnan(t) else stall
+            else:
+                t = 0.0
+            out[j] = math.copysign(t, err)
+
+
+#: Up to this many servos whose counts changed are computed one by one (more: all at once).
+_FEW_CHANGED = 6
