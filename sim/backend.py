@@ -23,6 +23,7 @@ from sim.servo import ServoBank
 __all__ = ["SimBackend", "Truth"]
 
 _SHAPE = (N_LEGS, N_JOINTS)
+_ALL_FRESH = np.ones(_SHAPE, dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -107,15 +108,15 @@ class SimBackend:
             q=(self._bank.quantise(q) if self._servo.realistic else np.array(q)).reshape(_SHAPE),
             dq=np.array(d.qvel[self._vsel]).reshape(_SHAPE),
             effort=np.array(d.actuator_force[self._csel]).reshape(_SHAPE),
-            fresh=np.ones(_SHAPE, dtype=bool),
+            fresh=_ALL_FRESH.copy(),
         )
 
     def write(self, q_cmd: FloatArray) -> None:
         """Set the goal positions (6, 3) [rad], clamped to the joint ranges."""
         goal = np.asarray(q_cmd, dtype=np.float64).reshape(-1)
-        if goal.shape != (N_LEGS * N_JOINTS,) or not np.all(np.isfinite(goal)):
+        if goal.shape != (N_LEGS * N_JOINTS,) or not np.isfinite(goal).all():
             raise ValueError("q_cmd must be 18 finite joint angles")
-        self._goal = np.clip(goal, self._lo, self._hi)
+        self._goal = goal.clip(self._lo, self._hi)  # np.clip, one call less
         self._bank.set_goal(self._goal)
         self._set_ctrl()
 
@@ -134,9 +135,10 @@ class SimBackend:
     def wait_period(self) -> None:
         """Advance the physics by one control period."""
         m, d = self.model, self.data
-        if self._servo.realistic:
+        if self._servo.realistic:  # _set_ctrl inlined: it runs every physics step
+            qpos, ctrl, qsel, csel, bank = d.qpos, d.ctrl, self._qsel, self._csel, self._bank
             for _ in range(self.scene.substeps):
-                self._set_ctrl()
+                ctrl[csel] = bank.torque(qpos[qsel])
                 mujoco.mj_step(m, d)
         else:
             for _ in range(self.scene.substeps):

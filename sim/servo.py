@@ -104,8 +104,9 @@ class ServoModel:
 class ServoBank:
     """The realistic servos of a robot (18) in a physics step: :meth:`ServoModel.torque` of
     the angles they see, in preallocated buffers (numpy's allocations and wrappers cost more
-    than the arithmetic on 18 values). Between two steps the encoder counts of most servos stay
-    the same, and so do their torques: only the others' are computed again, on floats."""
+    than the arithmetic on 18 values). From one step to the next most servos keep their encoder
+    count and their goal, and so their torque: only the others' are computed again, on floats.
+    """
 
     def __init__(self, servo: ServoModel, stiffness: FloatArray) -> None:
         self._servo = servo
@@ -113,9 +114,11 @@ class ServoBank:
         n = self._stiffness.shape
         self._goal = np.zeros(n)
         self._counts = np.empty(n)
-        #: The counts' bits, to compare them exactly (a view of _counts).
-        self._bits: IntArray = self._counts.view(np.int64)
-        self._kept: list[int] = []  # the bits of the counts the torques are for ([]: none)
+        # Bits (views as int64) to compare goals and counts exactly, the zeros' signs too.
+        self._goal_bits: IntArray = self._goal.view(np.int64)
+        self._count_bits: IntArray = self._counts.view(np.int64)
+        self._kept: list[int] = []  # the count bits the torques are for ([]: no torques)
+        self._moved: set[int] = set()  # servos given another goal since
         self._seen = np.empty(n)
         self._err = np.empty(n)
         self._mag = np.empty(n)
@@ -132,9 +135,14 @@ class ServoBank:
 
     def set_goal(self, goal: FloatArray) -> None:
         """The goal positions [rad] from now on."""
+        was: list[int] = self._goal_bits.tolist()
         self._goal[...] = goal
-        self._floats = ([float(v) for v in self._goal], self._floats[1])
-        self._kept = []
+        now: list[int] = self._goal_bits.tolist()
+        floats = self._floats[0]
+        for j, (a, b) in enumerate(zip(now, was, strict=True)):
+            if a != b:
+                floats[j] = float(self._goal[j])
+                self._moved.add(j)
 
     @staticmethod
     def quantise(q: FloatArray) -> FloatArray:
@@ -150,23 +158,24 @@ class ServoBank:
         counts = self._counts
         np.divide(q, RAD_PER_COUNT, out=counts)
         counts.round(out=counts)
-        bits: list[int] = self._bits.tolist()
-        kept = self._kept
-        if bits == kept:
+        bits: list[int] = self._count_bits.tolist()
+        kept, moved = self._kept, self._moved
+        if bits == kept and not moved:
             return self._torque
         changed = (
-            [j for j, (now, was) in enumerate(zip(bits, kept, strict=True)) if now != was]
+            moved.union(j for j, (a, b) in enumerate(zip(bits, kept, strict=True)) if a != b)
             if kept
-            else None  # new goals
+            else None  # no torques yet
         )
         if changed is not None and len(changed) <= _FEW_CHANGED:
-            self._recompute(changed, counts)
+            self._recompute(sorted(changed), counts)
         else:  # all at once
             np.multiply(counts, RAD_PER_COUNT, out=self._seen)
             self._servo._torque_into(
                 self._goal, self._seen, self._stiffness, self._err, self._mag, self._torque
             )
         self._kept = bits
+        moved.clear()
         return self._torque
 
     def _recompute(self, servos: list[int], counts: FloatArray) -> None:
