@@ -174,17 +174,16 @@ class SimBackend:
             row[1] += sign * f[1]
             row[2] += sign * f[2]
             rung[leg] = k if rung[leg] < 0 else min(rung[leg], k)
-        quat = np.array(d.xquat[self._body])
         feet = d.site_xpos[self._foot_site]  # a copy (fancy index): each hook centre
-        z_axis = d.xmat[self._body].reshape(3, 3)[:, 2]
+        body = self._body
         return Truth(
             t_ns=self._t_ns,
-            body_pos=np.array(d.xpos[self._body]),
-            body_quat=quat,
+            body_pos=d.xpos[body].copy(),
+            body_quat=d.xquat[body].copy(),
             foot_force=np.array(force),
             hook_rung=np.array(rung),
-            # min/max as np.clip's (the same bits); np.clip costs more than the rest on a scalar
-            tilt_rad=float(np.arccos(min(max(float(z_axis[2]), -1.0), 1.0))),
+            # the body z axis's z (xmat[2, 2]); min/max as np.clip's (the same bits), cheaper
+            tilt_rad=float(np.arccos(min(max(float(d.xmat[body, 8]), -1.0), 1.0))),
             hook_centre=feet[:, ::2],  # (x, z): the rungs run along y
             hook_base=d.geom_xpos[self._hook_base][:, ::2],
             hook_y=feet[:, 1],
@@ -203,14 +202,14 @@ class SimBackend:
         if not hits:
             return []
         m, d = self.model, self.data
-        f6 = np.empty((len(hits), 6))
-        for row, c in zip(f6, hits, strict=True):
-            mujoco.mj_contactForce(m, d, c, row)
+        f6 = np.zeros((n, 6))
+        for c in hits:
+            mujoco.mj_contactForce(m, d, c, f6[c])
         # Each contact frame's transpose times its force: the stacked matmul makes the gemv call
         # of frame.reshape(3, 3).T @ f6[:3] per contact (the same strides, the same bits).
-        frames = con.frame[hits].reshape(-1, 3, 3).transpose(0, 2, 1)
+        frames = con.frame.reshape(n, 3, 3).transpose(0, 2, 1)
         world = (frames @ f6[:, :3, None])[:, :, 0].tolist()
-        return [(self._pairs[which[c]], f) for c, f in zip(hits, world, strict=True)]
+        return [(self._pairs[which[c]], world[c]) for c in hits]
 
     def _contact_pairs(self) -> None:
         """``_pair[g1, g2]``: for a contact of geoms g1, g2, the index in ``_pairs`` of its

@@ -69,7 +69,7 @@ class FallDetector:
             return f"fell: body tilted {math.degrees(truth.tilt_rad):.0f} deg"
         if truth.body_pos[2] < self.z0 - self.max_sink_m:
             return f"fell: body {(self.z0 - truth.body_pos[2]) * 1e3:.0f} mm below its start"
-        self._free_ticks = 0 if np.any(truth.hook_rung >= 0) else self._free_ticks + 1
+        self._free_ticks = 0 if (truth.hook_rung >= 0).any() else self._free_ticks + 1
         if self._free_ticks * self.backend.period_ns * 1e-9 > self.max_free_s:
             return "fell: no hook on a rung"
         return None
