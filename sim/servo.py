@@ -162,13 +162,13 @@ class ServoBank:
         kept, moved = self._kept, self._moved
         if bits == kept and not moved:
             return self._torque
-        changed = (
-            moved.union(j for j, (a, b) in enumerate(zip(bits, kept, strict=True)) if a != b)
-            if kept
-            else None  # no torques yet
-        )
+        changed = None  # no torques yet: all at once
+        if kept:
+            changed = [j for j, (a, b) in enumerate(zip(bits, kept, strict=True)) if a != b]
+            if moved:
+                changed = list(moved.union(changed))
         if changed is not None and len(changed) <= _FEW_CHANGED:
-            self._recompute(sorted(changed), counts)
+            self._recompute(changed, counts)
         else:  # all at once
             np.multiply(counts, RAD_PER_COUNT, out=self._seen)
             self._servo._torque_into(
@@ -185,7 +185,7 @@ class ServoBank:
         goal, stiffness = self._floats
         out = self._torque
         for j in servos:
-            err = (goal[j] - float(counts[j]) * RAD_PER_COUNT) / RAD_PER_COUNT
+            err = (goal[j] - counts.item(j) * RAD_PER_COUNT) / RAD_PER_COUNT
             mag = abs(err) - margin
             if mag > 0.0:
                 t = mag * gain * stiffness[j]
