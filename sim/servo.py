@@ -13,7 +13,9 @@ least the *punch*. The paper reads that spring back as a force signal (IV-A).
 
 from __future__ import annotations
 
+import itertools
 import math
+import operator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -119,6 +121,7 @@ class ServoBank:
         self._count_bits: IntArray = self._counts.view(np.int64)
         self._kept: list[int] = []  # the count bits the torques are for ([]: no torques)
         self._moved: set[int] = set()  # servos given another goal since
+        self._servos = range(self._stiffness.size)
         self._seen = np.empty(n)
         self._err = np.empty(n)
         self._mag = np.empty(n)
@@ -138,10 +141,10 @@ class ServoBank:
         was: list[int] = self._goal_bits.tolist()
         self._goal[...] = goal
         now: list[int] = self._goal_bits.tolist()
-        floats = self._floats[0]
-        for j, (a, b) in enumerate(zip(now, was, strict=True)):
-            if a != b:
-                floats[j] = float(self._goal[j])
+        if now != was:
+            floats = self._floats[0]
+            for j in itertools.compress(self._servos, map(operator.ne, now, was)):
+                floats[j] = self._goal.item(j)
                 self._moved.add(j)
 
     @staticmethod
@@ -164,7 +167,7 @@ class ServoBank:
             return self._torque
         changed = None  # no torques yet: all at once
         if kept:
-            changed = [j for j, (a, b) in enumerate(zip(bits, kept, strict=True)) if a != b]
+            changed = list(itertools.compress(self._servos, map(operator.ne, bits, kept)))
             if moved:
                 changed = list(moved.union(changed))
         if changed is not None and len(changed) <= _FEW_CHANGED:
