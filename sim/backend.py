@@ -117,7 +117,8 @@ class SimBackend:
         if goal.shape != (N_LEGS * N_JOINTS,) or not np.isfinite(goal).all():
             raise ValueError("q_cmd must be 18 finite joint angles")
         self._goal = goal.clip(self._lo, self._hi)  # np.clip, one call less
-        self._bank.set_goal(self._goal)
+        if self._servo.realistic:
+            self._bank.set_goal(self._goal)
         self._set_ctrl()
 
     @property
