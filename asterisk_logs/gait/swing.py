@@ -112,6 +112,7 @@ def _fit(entries: bytes, spacing: float) -> LadderEstimate:
     lhs[n:] = reg
     rhs = np.zeros(n + 3)
     z_k = 1.0
+    pull = uz * z_k * kl  # the rungs' rise along u, at this z_k
     w = w0.copy()
     last = b""  # (the first round always runs)
     for _ in range(_ROUNDS):
@@ -122,10 +123,11 @@ def _fit(entries: bytes, spacing: float) -> LadderEstimate:
         last = inputs
         sw = np.sqrt(w)
         np.multiply(a, sw[:, None], out=lhs[:n])
-        np.multiply(proj - uz * z_k * kl, sw, out=rhs[:n])
+        np.multiply(proj - pull, sw, out=rhs[:n])
         sol = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
         z_k = math.sqrt(max(1.0 - float(sol[2]) ** 2, 0.0))
-        r = np.abs(a @ sol + uz * z_k * kl - proj)
+        pull = uz * z_k * kl
+        r = np.abs(a @ sol + pull - proj)
         w = w0 * np.minimum(1.0, (_ROBUST_M / np.maximum(r, 1e-12)) ** 2)
     x0, x_y, x_k, z0, z_y = (float(v) for v in sol)
     return LadderEstimate(x0, x_y, x_k, z0, z_y, z_k, spacing)
