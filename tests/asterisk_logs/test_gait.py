@@ -15,6 +15,7 @@ from asterisk_logs.controllers import make_controller
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.gait.climb import PHASES, ROLES, ClimbGait, GaitParams
 from asterisk_logs.gait.params import lift_schedule
+from asterisk_logs.gait.planning import Planner
 from asterisk_logs.gait.swing import LadderEstimate, locate_ladder, sample_path, swing_waypoints
 from asterisk_logs.gait.workspace import crossover_window
 from asterisk_logs.geometry import UPPER_LEGS, RobotModel
@@ -393,3 +394,48 @@ def test_a_relieved_leg_rejoins_the_hold_law_when_it_moves(model: RobotModel) ->
     assert g.cycle.squeezers == {2} and g.cycle.role[1] == ROLES.index("unload")
     with pytest.raises(ParameterError, match="squeeze_error"):
         GaitParams(squeeze_error=0.001)
+
+
+@pytest.mark.parametrize(("reach_press", "waited"), [(1.0, True), (1.0, False), (0.0, True)])
+def test_the_height_law_presses_past_r_only_in_a_swing_that_waited_for_reach(
+    model: RobotModel, monkeypatch: pytest.MonkeyPatch, reach_press: float, waited: bool
+) -> None:
+    """Leg 2 swings, the rungs 10 mm high and every holding leg 25 mm of error deep, past the
+    paper's r: the holding leg whose U points up (leg 3, at the lift's end posture) moves its
+    foot down by hold_gain_z x the sag only if leg 2's swing had to wait for its rung to come
+    into reach (reach_press); otherwise no foot moves (r)."""
+    g = _holding(model, reach_press=reach_press, seat_travel=0.0, squeeze_error=0.0, pose_yaw=0.0)
+    q1 = lift_postures(model, 2).q[1].ravel().tolist()
+    feet, support = g._tk.forward(q1)
+    ladder = LadderEstimate(feet[0], 0.0, 0.0, feet[2] + 0.010, 0.0, 1.0, 0.3)
+    monkeypatch.setattr(Planner, "ladder", lambda *_: ladder)
+    monkeypatch.setattr(ClimbGait, "_hold_height", lambda _: feet[2])
+    g.cycle.p_d = list(feet)
+    g.cycle.role[2] = LegRole.SWING
+    g.move.reach_wait = waited
+    e = [-0.025 if k % 3 == 2 else 0.0 for k in range(18)]
+    g._regulate(feet, support, e)
+    up = [leg for leg in range(6) if leg != 2 and support[2 * leg + 1] >= 0.5]
+    assert up == [3]  # at the lift's end only leg 3's U points up
+    for leg in (0, 1, 3, 4, 5):
+        moved = g.cycle.p_d[3 * leg + 2] - feet[3 * leg + 2]
+        want = -g.gait.hold_gain_z * 0.010 if leg in up and reach_press and waited else 0.0
+        assert moved == pytest.approx(want, abs=1e-12), leg
+
+
+def test_a_swing_that_waits_for_its_rung_says_so_to_the_height_law(model: RobotModel) -> None:
+    """The wait for a rung out of reach sets the flag; the next leg's move clears it; logs
+    before it ran without it."""
+    g = _holding(model)
+    q1 = lift_postures(model, 2).q[1].ravel().tolist()
+    feet, support = g._tk.forward(q1)
+    g.cycle.p_d = list(feet)
+    far = LadderEstimate(feet[9] + 0.5, 0.0, 0.0, feet[11], 0.0, 1.0, 0.3)  # 0.5 m out
+    g.plan.ladder = lambda *_: far  # type: ignore[method-assign]  # a test double
+    g.plan.plan_swing(3, feet, [0.0] * 18, support)
+    assert g.move.reach_wait and g.move.replan and g.cycle.role[3] == LegRole.SWING
+    g.cycle.role[0] = LegRole.STANCE
+    g.mover.move_leg(0, feet, support, [0.0] * 18)
+    assert not g.move.reach_wait
+    assert GaitParams.legacy["reach_press"] == 0.0
+    assert GaitParams().reach_press == 1.0

@@ -156,6 +156,20 @@ def test_the_holding_legs_turn_the_body_back_for_an_unhook(model: RobotModel) ->
 
 
 @pytest.mark.slow
+def test_the_height_law_lifts_the_body_for_a_lower_legs_reach(model: RobotModel) -> None:
+    """Proposed at 300 mm in perturbed world 18 (realistic servos): when leg 3 lets go of its
+    rung in the third cycle the body sags, and the holding legs whose U points up are past r:
+    with the presses stopped at r leg 3's next rung stays out of reach; with reach_press the
+    height law presses past r while the swing waits, and the climb meets the criteria
+    (docs/gait.md#holding). Both verdicts hold on both BLAS kernels of the campaign."""
+    old = _climb(model, "proposed", 3, realistic=True, seed=18, gait={"reach_press": "0"})
+    assert old.summary["gait_stop"] == "gait fault: leg 3: the next rung stays out of reach"
+    s = _climb(model, "proposed", 3, realistic=True, seed=18).summary
+    _criteria(s, 3, 0.3)
+    assert s["saturated_servo_max_fraction"] <= 0.05
+
+
+@pytest.mark.slow
 def test_a_swing_is_searched_where_no_corner_path_reaches(model: RobotModel) -> None:
     """Previous-text at 300 mm (ideal servos): the body pitches towards the ladder, and every
     vertical pass in front of the rungs runs through the hole in leg 0's reach by its J1; the
