@@ -233,7 +233,9 @@ class ClimbGait:
         an error of r, except in a swing that had to wait for its rung to come into reach
         (``reach_press``: the body sagged as the leg let go, and the legs that could lift it
         were past r); a servo near stall gives way all the same
-        (:func:`asterisk_logs.gait.margin.spare_servos`).
+        (:func:`asterisk_logs.gait.margin.spare_servos`), and the legs whose U points down
+        let their pull go meanwhile (5 % of the error per sample, down to ``squeeze_error``),
+        as a squeeze in phase 1 does.
         Distance: eq. (8), p_dx += K (d - p_x), on the holding legs that can push in x (their
         supporting direction within 60 deg of horizontal), only towards the base of the U (away
         from the base the hook would slide off its rung), and not beyond an x error of r.
@@ -252,6 +254,7 @@ class ClimbGait:
         load = [math.hypot(e[3 * k], e[3 * k + 2]) > g.release_error for k in range(N_LEGS)]
         turn = g.pose_yaw > 0 and yaw_seen(self.cycle.role, feet, load)
         past_r = bool(g.reach_press) and self.move.reach_wait and LegRole.SWING in self.cycle.role
+        squeeze = max(g.squeeze_error, g.release_error)
         for leg in range(N_LEGS):
             if self.cycle.role[leg] != LegRole.STANCE or leg in self.cycle.seating:
                 continue
@@ -274,6 +277,10 @@ class ClimbGait:
             if abs(s_dz) >= 0.5 and dz * s_dz < 0 and z_room and free:
                 self.cycle.p_d[i + 2] += dz
                 self.cycle.slack[leg] += abs(dz)
+            elif past_r and dz < 0 and s_dz <= -0.5 and math.hypot(e[i], e[i + 2]) > squeeze:
+                # A U that points down pulls the body down against the lift: it lets go.
+                self.cycle.p_d[i] -= RELIEF_GAIN * e[i]
+                self.cycle.p_d[i + 2] -= RELIEF_GAIN * e[i + 2]
             push = g.hold_gain_x * (d - feet[i])
             if abs(s_dx) >= 0.5 and push * s_dx < 0 and abs(e[i]) < g.hold_error_limit and free:
                 self.cycle.p_d[i] += push
