@@ -234,8 +234,8 @@ class ClimbGait:
         (``reach_press``: the body sagged as the leg let go, and the legs that could lift it
         were past r); a servo near stall gives way all the same
         (:func:`asterisk_logs.gait.margin.spare_servos`), and the legs whose U points down
-        let their pull go meanwhile (5 % of the error per sample, down to ``squeeze_error``),
-        as a squeeze in phase 1 does.
+        let their pull go meanwhile (5 % of the error per sample, down to ``squeeze_error``,
+        or ``release_error`` with that off), as a squeeze in phase 1 does.
         Distance: eq. (8), p_dx += K (d - p_x), on the holding legs that can push in x (their
         supporting direction within 60 deg of horizontal), only towards the base of the U (away
         from the base the hook would slide off its rung), and not beyond an x error of r.

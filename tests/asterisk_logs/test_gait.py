@@ -402,8 +402,9 @@ def test_the_height_law_presses_past_r_only_in_a_swing_that_waited_for_reach(
 ) -> None:
     """Leg 2 swings, the rungs 10 mm high and every holding leg 25 mm of error deep, past the
     paper's r: the holding leg whose U points up (leg 3, at the lift's end posture) moves its
-    foot down by hold_gain_z x the sag only if leg 2's swing had to wait for its rung to come
-    into reach (reach_press); otherwise no foot moves (r)."""
+    foot down by hold_gain_z x the sag, and the one whose U points down (4) lets 5 % of its
+    error go, only if leg 2's swing had to wait for its rung to come into reach
+    (reach_press); otherwise no foot moves (r)."""
     g = _holding(model, reach_press=reach_press, seat_travel=0.0, squeeze_error=0.0, pose_yaw=0.0)
     q1 = lift_postures(model, 2).q[1].ravel().tolist()
     feet, support = g._tk.forward(q1)
@@ -417,9 +418,16 @@ def test_the_height_law_presses_past_r_only_in_a_swing_that_waited_for_reach(
     g._regulate(feet, support, e)
     up = [leg for leg in range(6) if leg != 2 and support[2 * leg + 1] >= 0.5]
     assert up == [3]  # at the lift's end only leg 3's U points up
+    down = [leg for leg in range(6) if leg != 2 and support[2 * leg + 1] <= -0.5]
+    assert down == [4]
+    on = bool(reach_press and waited)
     for leg in (0, 1, 3, 4, 5):
         moved = g.cycle.p_d[3 * leg + 2] - feet[3 * leg + 2]
-        want = -g.gait.hold_gain_z * 0.010 if leg in up and reach_press and waited else 0.0
+        want = 0.0
+        if on and leg in up:
+            want = -g.gait.hold_gain_z * 0.010
+        elif on and leg in down:
+            want = 0.05 * 0.025  # RELIEF_GAIN of the error, towards the measured foot
         assert moved == pytest.approx(want, abs=1e-12), leg
 
 
