@@ -263,8 +263,7 @@ class ClimbGait:
             loaded = load[leg]
             if leg in self.cycle.squeezers:  # lets its load go, and holds
                 if loaded:
-                    self.cycle.p_d[i] -= RELIEF_GAIN * e[i]
-                    self.cycle.p_d[i + 2] -= RELIEF_GAIN * e[i + 2]
+                    self._let_go(i, e)
                 continue
             # A foot that carries no load moves nothing but its hook: it may take up the U's
             # play, then it stops (farther, it would drag its hook off the rung).
@@ -278,9 +277,7 @@ class ClimbGait:
                 self.cycle.p_d[i + 2] += dz
                 self.cycle.slack[leg] += abs(dz)
             elif past_r and dz < 0 and s_dz <= -0.5 and math.hypot(e[i], e[i + 2]) > squeeze:
-                # A U that points down pulls the body down against the lift: it lets go.
-                self.cycle.p_d[i] -= RELIEF_GAIN * e[i]
-                self.cycle.p_d[i + 2] -= RELIEF_GAIN * e[i + 2]
+                self._let_go(i, e)  # a U that points down pulls against the lift
             push = g.hold_gain_x * (d - feet[i])
             if abs(s_dx) >= 0.5 and push * s_dx < 0 and abs(e[i]) < g.hold_error_limit and free:
                 self.cycle.p_d[i] += push
@@ -288,6 +285,12 @@ class ClimbGait:
             if turn and loaded:
                 dx = -g.pose_yaw * ladder.x_y * feet[i + 1]
                 turn_foot(self.cycle.p_d, leg, (s_dx, s_dz), dx)
+
+    def _let_go(self, i: int, e: Flat) -> None:
+        """The command of the leg at ``i`` (3 x leg) follows its foot by ``RELIEF_GAIN`` of
+        its error: the leg lets its load go."""
+        self.cycle.p_d[i] -= RELIEF_GAIN * e[i]
+        self.cycle.p_d[i + 2] -= RELIEF_GAIN * e[i + 2]
 
     def _seat_tick(self, feet: Flat, support: Flat, e: Flat) -> None:
         """Phase 1: every hook that carries no load presses onto the base of its U.
