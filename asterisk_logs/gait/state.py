@@ -143,6 +143,8 @@ class Move:
     exit_base: Point = (0.0, 0.0)
     unhook_try: int = 0
     backing: bool = False
+    #: Unhook: the commands this try's exit has left behind (backing in retraces them).
+    trail: list[Point] = field(default_factory=list)
     #: Unhook: the command's correction across the U [m] (integral action).
     trim: float = 0.0
     #: Unhook: the error across the U while resting [m], and the side a catch showed (+-1).

@@ -139,12 +139,9 @@ class LegTransfer:
             self._unhook_start(leg, feet, e, support)
             return
         rx, rz = self.move.rung_point
-        if self.move.backing:  # back into the U, to try aside
-            s_next = self.move.s - self.approach_step
-            point = self.plan.hook_point(leg, self.move.rung_point, max(s_next, self.move.s0))
-            if s_next > self.move.s0 and point is not None:
-                self.move.s = s_next
-                self.cycle.set_foot(leg, point)
+        if self.move.backing:  # back into the U the way the exit came, to try aside
+            if self.move.trail:
+                self.cycle.set_foot(leg, self.move.trail.pop())
                 return
             self.move.backing = False
             self.move.unhook_try += 1
@@ -176,6 +173,7 @@ class LegTransfer:
             point, s_next = self._edge_exit(leg, (sx, sz), bend)
         if point is not None and s_next > self.move.s:
             self.move.s = s_next
+            self.move.trail.append((self.cycle.p_d[i], self.cycle.p_d[i + 2]))
             self.cycle.set_foot(leg, point)
         elif self.move.s >= g.min_clearance:
             self.plan.plan_swing(leg, feet, e, support)
@@ -201,6 +199,7 @@ class LegTransfer:
         self.move.rung_point = (bx - off * sz, bz + off * sx)
         self.move.s = self.move.s0
         self.move.trim = 0.0
+        self.move.trail = []
 
     def _edge_exit(self, leg: int, axis: Point, bend: float) -> tuple[Point | None, float]:
         """At the edge of the workspace (a stretched leg): one step out of the U at up to
@@ -263,6 +262,12 @@ class LegTransfer:
             return
         s_next = self.move.s - self.approach_step
         point = self.plan.hook_point(leg, self.move.aim, s_next)
+        if point is None and s_next >= g.min_clearance:  # the workspace's edge: on to where
+            point = self._try_start(leg, s_next)  # it reaches, the prongs still clear
+            if point is not None:
+                here = (self.cycle.p_d[i], self.cycle.p_d[i + 2])
+                self.move.path = sample_path([here, point], self.approach_step)[1:]
+                return
         if s_next < -g.overshoot or point is None:
             self._retry(leg, "found no rung")
             return
@@ -407,12 +412,26 @@ class LegTransfer:
             k = (self.move.tries + 1) // 2 * (1 if self.move.tries % 2 else -1)  # +1 -1 +2 ...
             off = k * g.search_step * self.move.shift
             self.move.aim = (self.move.rung_point[0] + off * tx, self.move.rung_point[1] + off * tz)
-            start = self.plan.hook_point(leg, self.move.aim, self.move.s)  # None: out of reach
+            start = self._try_start(leg, self.move.s)  # None: out of reach
         if start is None:
             self.cycle.fault(f"leg {leg} found no rung within reach")
             return
         here = (self.cycle.p_d[i], self.cycle.p_d[i + 2])
         self.move.path = sample_path([here, start], self.approach_step)[1:]
+
+    def _try_start(self, leg: int, s: float) -> Point | None:
+        """The hook point ``s`` out from the aim, or, where that is out of reach (a leg at the
+        edge of its workspace), the farthest one down to ``min_clearance`` that the leg
+        reaches (the prongs' tips still clear the rung), ``move.s`` set to it; None if none."""
+        g = self.gait
+        while True:
+            point = self.plan.hook_point(leg, self.move.aim, s)
+            if point is not None:
+                self.move.s = s
+                return point
+            s -= self.approach_step
+            if s < g.min_clearance - 1e-9:
+                return None
 
     def _retry(self, leg: int, what: str) -> None:
         if self.move.tries + 1 >= max_tries(self.gait):
