@@ -60,7 +60,7 @@ class LadderEstimate:
 #: against the ladder expected without data [1] (0.05: 3 deg): the prior that keeps the tilts
 #: near 0 where the seated hooks do not determine them.
 _ENTRY_SD = 0.0025
-_TILT_SD = 0.15
+_TILT_SD = 0.05
 
 
 #: Residual [m] beyond which a hook's entry counts less (weight (3 mm / residual)^2, five
