@@ -251,6 +251,7 @@ class ClimbGait:
         sag = ladder.at(0, 0.0)[1] - self._hold_height()
         dz = -g.hold_gain_z * sag
         d = self.model.ladder.body_distance_m
+        step = self.plan.approach_step
         load = [math.hypot(e[3 * k], e[3 * k + 2]) > g.release_error for k in range(N_LEGS)]
         turn = g.pose_yaw > 0 and yaw_seen(self.cycle.role, feet, load)
         past_r = bool(g.reach_press) and self.move.reach_wait and LegRole.SWING in self.cycle.role
@@ -278,7 +279,10 @@ class ClimbGait:
                 self.cycle.slack[leg] += abs(dz)
             elif past_r and dz < 0 and s_dz <= -0.5 and math.hypot(e[i], e[i + 2]) > squeeze:
                 self._let_go(i, e)  # a U that points down pulls against the lift
-            push = g.hold_gain_x * (d - feet[i])
+            # eq. (8), no faster than an approach: after a pause (a hook met its rung) the
+            # distance error is whole, and one step of it would shove the body through the
+            # hooks that hold it across their U (leg 0 dragged down its U at 340-345 mm)
+            push = max(-step, min(step, g.hold_gain_x * (d - feet[i])))
             if abs(s_dx) >= 0.5 and push * s_dx < 0 and abs(e[i]) < g.hold_error_limit and free:
                 self.cycle.p_d[i] += push
                 self.cycle.slack[leg] += abs(push)
