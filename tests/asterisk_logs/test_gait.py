@@ -299,6 +299,23 @@ def test_the_hold_law_moves_an_unloaded_foot_only_through_its_play(
         assert moved > 0.050
 
 
+def test_the_distance_law_moves_a_foot_no_faster_than_an_approach(model: RobotModel) -> None:
+    """Eq. (8) with the body 25 mm nearer the ladder than d, as after an approach paused the
+    law: each foot that pushes in x moves at most one approach step per sample (K1x alone
+    would move it 2.5 mm at once and shove the body through the hooks that hold it)."""
+    g = _holding(model, free_travel=0.0, seat_travel=0.0)
+    q1 = lift_postures(model, 2).q[1].ravel().tolist()
+    feet, support = g._tk.forward(q1)
+    d = model.ladder.body_distance_m
+    feet = [d - 0.025 if k % 3 == 0 else f for k, f in enumerate(feet)]
+    g.cycle.p_d = list(feet)
+    step = g.plan.approach_step
+    for n in range(1, 6):
+        g._regulate(feet, support, [0.0] * 18)
+        moved = [abs(g.cycle.p_d[3 * leg] - feet[3 * leg]) for leg in range(6)]
+        assert max(moved) == pytest.approx(n * step, rel=1e-9)  # the law acts, at that pace
+
+
 def test_a_hook_put_back_on_its_rung_rests_where_it_seated(model: RobotModel) -> None:
     """The end of a reseat: the guarded approach of leg 2 meets the U's base (pressed 5 mm,
     held). Its rung count and the pair counter stay, its command goes to its measured foot (no
