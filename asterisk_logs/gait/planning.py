@@ -75,6 +75,19 @@ class Planner:
             p = (rung[0] + s * sx, rung[1] + s * sz)
         return p if not only_reachable or self.reachable(leg, p) else None
 
+    def farthest_hook_point(
+        self, leg: int, rung: tuple[float, float], s: float, step: float
+    ) -> tuple[Point, float] | None:
+        """(point, s') of the farthest hook point the leg reaches ``s`` out from ``rung`` or
+        nearer, ``step`` at a time down to ``min_clearance`` (the prongs' tips still clear the
+        rung); None if none is in reach (a leg near its J1 cannot fold: the edge of its
+        workspace)."""
+        while (point := self.hook_point(leg, rung, s)) is None:
+            s -= step
+            if s < self.gait.min_clearance - 1e-9:
+                return None
+        return point, s
+
     def follow(self, leg: int) -> bool:
         """Move the leg's command one sample along its path; False when the path is done."""
         if not self.move.path:
@@ -207,11 +220,10 @@ class Planner:
         on ``ladder`` (the other hooks'); None if the rung is out of reach, no points if no
         path reaches it."""
         target = self._target_on(ladder, leg, feet)
-        c = self.gait.clearance
-        while (ap := self.hook_point(leg, target, c)) is None and c > self.gait.min_clearance:
-            c -= 0.003
-        if ap is None:
+        reach = self.farthest_hook_point(leg, target, self.gait.clearance, 0.003)
+        if reach is None:
             return None
+        ap, c = reach
         here = (self.cycle.p_d[3 * leg], self.cycle.p_d[3 * leg + 2])
         z_old, z_new = self.move.rung_point[1], target[1]
         rungs = (self.move.rung_point, target)

@@ -263,7 +263,7 @@ class LegTransfer:
         s_next = self.move.s - self.approach_step
         point = self.plan.hook_point(leg, self.move.aim, s_next)
         if point is None and s_next >= g.min_clearance:  # the workspace's edge: on to where
-            point = self._try_start(leg, s_next)  # it reaches, the prongs still clear
+            point = self._try_start(leg, s_next - self.approach_step)  # it reaches
             if point is not None:
                 here = (self.cycle.p_d[i], self.cycle.p_d[i + 2])
                 self.move.path = sample_path([here, point], self.approach_step)[1:]
@@ -420,18 +420,13 @@ class LegTransfer:
         self.move.path = sample_path([here, start], self.approach_step)[1:]
 
     def _try_start(self, leg: int, s: float) -> Point | None:
-        """The hook point ``s`` out from the aim, or, where that is out of reach (a leg at the
-        edge of its workspace), the farthest one down to ``min_clearance`` that the leg
-        reaches (the prongs' tips still clear the rung), ``move.s`` set to it; None if none."""
-        g = self.gait
-        while True:
-            point = self.plan.hook_point(leg, self.move.aim, s)
-            if point is not None:
-                self.move.s = s
-                return point
-            s -= self.approach_step
-            if s < g.min_clearance - 1e-9:
-                return None
+        """The farthest hook point from the aim, ``s`` out or nearer, that the leg reaches
+        (:meth:`Planner.farthest_hook_point`), ``move.s`` set to it; None if none."""
+        reach = self.plan.farthest_hook_point(leg, self.move.aim, s, self.approach_step)
+        if reach is None:
+            return None
+        self.move.s = reach[1]
+        return reach[0]
 
     def _retry(self, leg: int, what: str) -> None:
         if self.move.tries + 1 >= max_tries(self.gait):
