@@ -173,6 +173,8 @@ class ClimbGait:
         spared = spare_servos(p_d, feet, q_flat, q_cmd, holding, spare=self.gait.servo_spare)
         self.cycle.note_spared(spared)
         e = [a - b for a, b in zip(self.cycle.p_d, feet, strict=True)]
+        if all(holding):  # every hook holds: the body's roll as the ladder shows it now
+            self.cycle.roll = self.plan.ladder(feet, e, support, -1).z_y
         if GaitPhase.LEFT <= self.cycle.phase <= GaitPhase.RIGHT and self.stop_reason is None:
             self.mover.transfer_tick(feet, support, e)
         elif self.cycle.phase == GaitPhase.HOLD:

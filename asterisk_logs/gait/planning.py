@@ -120,7 +120,7 @@ class Planner:
             loaded = err > self.gait.release_error
             seated.append((*foot, -sz, sx, 0.0, 1.0 if loaded else 0.1))
             seated.append((*foot, sx, sz, play if on_base else -play, 1.0 if on_base else 0.01))
-        return locate_ladder(seated, self.model.ladder.rung_spacing_m)
+        return locate_ladder(seated, self.model.ladder.rung_spacing_m, (0.0, 0.0, self.cycle.roll))
 
     def align_j1(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         """Turn the moving leg's J1 so that its U runs along its rungs as the other hooks

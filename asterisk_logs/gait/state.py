@@ -65,6 +65,9 @@ class Cycle:
     #: Legs whose J1 turns (``align_roll``): leg -> the J1 command it goes to [rad]; while
     #: listed, the leg's command is kept in its turned plane.
     j1_goal: dict[int, float] = field(default_factory=dict)
+    #: The body's roll against the ladder (the estimate's z_y [1]) when all six hooks last
+    #: held: the centre of the estimate's roll prior while a leg is off its rung.
+    roll: float = 0.0
     #: Holding legs that let their internal load go (phase 1).
     squeezers: set[int] = field(default_factory=set)
     #: Holding legs whose command gave way to a servo near stall in this phase (``servo_spare``).

@@ -72,6 +72,7 @@ _ROUNDS = 5
 def locate_ladder(
     seated: Sequence[tuple[float, float, float, int, float, float, float, float]],
     spacing: float,
+    tilt: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> LadderEstimate:
     """The ladder from the seated hooks, by robust weighted least squares.
 
@@ -90,11 +91,11 @@ def locate_ladder(
         raise ValueError("locating the ladder needs at least one seated hook")
     # The gait asks again for the ladder of the same hooks (several moves in one tick, and
     # ticks on which no reading changes): the same entries, to the bit, give the same fit.
-    return _fit(np.array(seated, dtype=np.float64).tobytes(), spacing)
+    return _fit(np.array(seated, dtype=np.float64).tobytes(), spacing, tilt)
 
 
 @functools.lru_cache(maxsize=16)
-def _fit(entries: bytes, spacing: float) -> LadderEstimate:
+def _fit(entries: bytes, spacing: float, tilt: tuple[float, float, float]) -> LadderEstimate:
     """:func:`locate_ladder` on its entries, the rows of an (n, 8) float64 array's bytes."""
     table: FloatArray = np.frombuffer(entries, dtype=np.float64).reshape(-1, 8)
     x, y, z, rung, ux, uz, offset, w0 = table.T
@@ -111,6 +112,7 @@ def _fit(entries: bytes, spacing: float) -> LadderEstimate:
     lhs = np.empty((n + 3, 5))
     lhs[n:] = reg
     rhs = np.zeros(n + 3)
+    rhs[n:] = ridge * np.array(tilt)
     z_k = 1.0
     pull = uz * z_k * kl  # the rungs' rise along u, at this z_k
     w = w0.copy()
