@@ -104,7 +104,12 @@ class Planner:
         within ``hook_play``), an unloaded one less surely (0.1: it may have drifted off); a hook
         whose error presses the rung onto the base of its U (E above ``release_error``, along
         -s_d) pins it along the U too, ``hook_play`` out from the centre (1); otherwise weakly
-        (0.01: the rung may sit anywhere in the U's channel).
+        (0.01: the rung may sit anywhere in the U's channel). The roll's prior is the roll the
+        six hooks showed when all last held (:attr:`Cycle.roll`): the hooks lie within 70 mm
+        of the body's centre line, so with a side leg off its rung and the other side's lower
+        hook unloaded the entries leave the roll open, and the body rolls up to 10 deg in a
+        cycle (350 mm); yaw and pitch stay centred on 0 (the pose law turns the yaw back on the
+        estimate, and a prior that followed it would hold the turn it is to undo).
         """
         seated = []
         for leg in range(N_LEGS):

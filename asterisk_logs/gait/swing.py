@@ -58,7 +58,7 @@ class LadderEstimate:
 
 #: How well one entry locates its rung [m] (the U's play), and the spread of the body's tilts
 #: against the ladder expected without data [1] (0.05: 3 deg): the prior that keeps the tilts
-#: near 0 where the seated hooks do not determine them.
+#: near their expected values (``tilt``) where the seated hooks do not determine them.
 _ENTRY_SD = 0.0025
 _TILT_SD = 0.05
 
@@ -83,9 +83,9 @@ def locate_ladder(
     only when the load presses the rung onto the U's base, one play out. The caller gives one
     entry per direction. The rungs are parallel and ``spacing`` apart, so the entries locate
     every rung at once (the body's offset, yaw, roll and pitch against the ladder); a prior
-    keeps the tilts near 0 (3 deg) where the entries leave them open. Entries that disagree
-    with the rest by more than 3 mm are down-weighted (weight (3 mm / residual)^2, five
-    rounds).
+    keeps the tilts within 3 deg of ``tilt`` (yaw x_y, pitch x_k, roll z_y; default: the body
+    square to the ladder) where the entries leave them open. Entries that disagree with the
+    rest by more than 3 mm are down-weighted (weight (3 mm / residual)^2, five rounds).
     """
     if not seated:
         raise ValueError("locating the ladder needs at least one seated hook")
@@ -102,8 +102,8 @@ def _fit(entries: bytes, spacing: float, tilt: tuple[float, float, float]) -> La
     kl = rung * spacing
     proj = ux * x + uz * z
     proj += offset
-    # Prior: the body square to the ladder, each tilt 0 +- _TILT_SD, against entries good to
-    # _ENTRY_SD (a pseudo-observation per tilt, weighted by the ratio of the two).
+    # Prior: each tilt at ``tilt`` +- _TILT_SD, against entries good to _ENTRY_SD (a
+    # pseudo-observation per tilt, weighted by the ratio of the two).
     ridge = _ENTRY_SD / _TILT_SD
     reg = ridge * np.array([[0, 1, 0, 0, 0], [0, 0, 1, 0, 0], [0, 0, 0, 0, 1]], float)
     # u·rung = ux (x0 + x_y y + x_k kl) + uz (z0 + z_y y + z_k kl)

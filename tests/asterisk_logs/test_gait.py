@@ -61,6 +61,41 @@ def test_one_hook_gives_a_square_ladder_through_it() -> None:
         locate_ladder([], 0.3)
 
 
+def test_the_roll_prior_is_centred_where_the_caller_puts_it() -> None:
+    """With hooks on one side of the body only, the entries leave the roll open: the estimate
+    takes the roll its prior is centred on (the body's roll when six hooks last held), and the
+    rung on the other side comes out where that roll puts it."""
+    rolled = LadderEstimate(0.104, 0.0, 0.0, 0.0, -0.18, 1.0, 0.3)  # the body rolled 10 deg
+    one_side = [row for row in _entries(rolled) if row[1] >= 0.0]
+    far = rolled.at(1, -0.06)[1]
+    centred = locate_ladder(one_side, 0.3, (0.0, 0.0, -0.18))
+    assert centred.z_y == pytest.approx(-0.18, abs=0.01)
+    assert centred.at(1, -0.06)[1] == pytest.approx(far, abs=0.001)
+    square = locate_ladder(one_side, 0.3)  # the prior at 0: the roll comes out near 0
+    assert abs(square.at(1, -0.06)[1] - far) > 0.005
+
+
+def test_the_gait_keeps_the_roll_the_six_hooks_show(model: RobotModel) -> None:
+    """Each sample on which every hook holds, the gait notes the roll of the ladder they show;
+    while a leg is off its rung that roll is the estimate's prior, so the unloaded hooks (which
+    leave the roll open) keep it."""
+    g = _holding(model, seat_travel=0.0)
+    q1 = lift_postures(model, 2).q[1]
+    feet, support = g._tk.forward(q1.ravel().tolist())
+    e = [0.0] * 18  # every hook unloaded: the entries weigh little against the prior
+    g.cycle.roll = -0.1
+    assert g.plan.ladder(feet, e, support, 5).z_y == pytest.approx(-0.1, abs=0.02)
+    g.cycle.roll = 0.0
+    assert g.plan.ladder(feet, e, support, 5).z_y == pytest.approx(0.0, abs=0.02)
+    g.cycle.roll = 0.05
+    g.cycle.role[5] = LegRole.SWING
+    g.step(q1)
+    assert g.cycle.roll == 0.05  # a leg off its rung: noted roll unchanged
+    g.cycle.role[5] = LegRole.STANCE
+    g.step(q1)
+    assert 0.0 <= g.cycle.roll < 0.05  # towards the square posture's 0, as its hooks show
+
+
 def _min_distance(points: list[tuple[float, float]], rung: tuple[float, float]) -> float:
     return min(math.dist(p, rung) for p in points)
 
