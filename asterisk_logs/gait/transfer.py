@@ -359,7 +359,12 @@ class LegTransfer:
         on along the approach on at least one side: the press is lost (below ``seat_hold``),
         and the approach pushes on from where it is (its next contact is proven again; none
         ends the try). Back at the centre, a press above ``caught_error`` is a prong's tip on
-        the rung (a retry); else the leg is seated (``seat``: the error against, the foot).
+        the rung (a retry) if the contact began short of the rung estimate; else the leg is
+        seated (``seat``: the error against, the foot). A tip meets the rung 15 mm (the prongs'
+        reach) before the base would: a tip met past the estimate would put the rung 15 mm or
+        more beyond it, where the estimate's base is the reading it supports, and a base
+        pressed on for the proof's samples reaches that error too (6-10 mm; a tip's refusal
+        at 8.1 mm of a rung in the U, at the U's base, truth, sent the search aside of it).
         """
         g = self.gait
         mv = self.move
@@ -388,7 +393,7 @@ class LegTransfer:
                 )
             )
             return False
-        if pressed > g.caught_error:
+        if pressed > g.caught_error and mv.press_s > 0.0:
             self._retry(leg, f"stands a prong on the rung (error {pressed * 1e3:.1f} mm)")
         else:
             self._seated(leg, *seat)

@@ -22,9 +22,12 @@ LEG = 2
 WIGGLE = 0.0055
 
 
-def _pressed(model: RobotModel, **gait: float) -> tuple[ClimbGait, np.ndarray]:
-    """Phase 1, leg 2 put back on its rung: its approach pressed 5 mm onto the U's base, the
-    press proof about to pass. Returns the gait and the measured posture (the servos hold)."""
+def _pressed(
+    model: RobotModel, depth: float = 0.005, **gait: float
+) -> tuple[ClimbGait, np.ndarray]:
+    """Phase 1, leg 2 put back on its rung: its approach pressed ``depth`` onto the U's base,
+    the press proof about to pass. Returns the gait and the measured posture (the servos
+    hold)."""
     gait = {"seat_travel": 0.0, "seat_wiggle": WIGGLE} | gait  # no phase-1 presses first
     g = ClimbGait(make_controller("proposed", model), GaitParams().with_overrides(gait))
     q1 = lift_postures(model, 2).q[1]
@@ -40,8 +43,8 @@ def _pressed(model: RobotModel, **gait: float) -> tuple[ClimbGait, np.ndarray]:
     g.move.approach_dir = (sx, sz)
     g.move.aim = g.move.rung_point = (feet[i], feet[i + 2])
     g.move.sub_tick, g.move.s, g.move.baseline, g.move.press = 100, 0.0, 0.0, PRESS_TICKS
-    g.cycle.p_d[i] = feet[i] - 0.005 * sx
-    g.cycle.p_d[i + 2] = feet[i + 2] - 0.005 * sz
+    g.cycle.p_d[i] = feet[i] - depth * sx
+    g.cycle.p_d[i + 2] = feet[i + 2] - depth * sz
     g.move.press_across = 0.0
     e = [a - b for a, b in zip(g.cycle.p_d, feet, strict=True)]
     g.move.press_holders = g.cycle.holders_foot(e, LEG)
@@ -97,6 +100,21 @@ def test_a_rung_beside_a_prong_loses_the_press_on_one_side(model: RobotModel) ->
     assert any(f"leg {LEG} lost its press across the U" in e for e in events)
     assert not any("seated" in e for e in events)
     assert g.cycle.role[LEG] == ROLES.index("approach") and g.move.s < s0
+
+
+@pytest.mark.parametrize(("press_s", "verdict"), [(0.004, "stands a prong"), (-0.003, "seated")])
+def test_a_hard_press_is_a_prong_tip_only_where_a_tip_can_meet_the_rung(
+    model: RobotModel, press_s: float, verdict: str
+) -> None:
+    """A press above caught_error that holds on both sides: a prong's tip standing on the rung
+    if the contact began short of the rung estimate (the tip meets the rung 15 mm before the
+    base would), the U's base pressed on if it began past it."""
+    g, q1 = _pressed(model, depth=0.009)
+    g.move.press_s = press_s
+    events, _ = _run(g, lambda _: q1, 80)
+    assert any(f"leg {LEG} {verdict}" in e for e in events)
+    seated = g.cycle.role[LEG] == ROLES.index("stance")
+    assert seated == (verdict == "seated")
 
 
 def test_without_the_proof_the_press_alone_seats(model: RobotModel) -> None:
