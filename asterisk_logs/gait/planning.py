@@ -172,7 +172,7 @@ class Planner:
     def plan_swing(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         """The swing from the leg's command to its rung; a wait where the rung is out of
         reach (the holding legs bring the body to the height this leg works at meanwhile:
-        _hold_height, pressing past r: ``reach_press``), the gait stopped where no path
+        HoldLaw.hold_height, pressing past r: ``reach_press``), the gait stopped where no path
         reaches it."""
         plan = self._swing_plan(leg, self.ladder(feet, e, support, leg), feet)
         if plan is None:

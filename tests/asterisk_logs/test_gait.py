@@ -14,6 +14,7 @@ from asterisk_logs.analysis.lift import lift_postures
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.gait.climb import PHASES, ROLES, ClimbGait, GaitParams
+from asterisk_logs.gait.holding import HoldLaw
 from asterisk_logs.gait.params import lift_schedule
 from asterisk_logs.gait.planning import Planner
 from asterisk_logs.gait.swing import LadderEstimate, locate_ladder, sample_path, swing_waypoints
@@ -326,7 +327,7 @@ def test_the_hold_law_moves_an_unloaded_foot_only_through_its_play(
     feet = [f + 0.010 if k % 3 == 2 else f for k, f in enumerate(feet)]  # rungs 10 mm high
     g.cycle.p_d = list(feet)
     for _ in range(200):
-        g._regulate(feet, support, [0.0] * 18)
+        g.hold.regulate(feet, support, [0.0] * 18)
     moved = max(abs(a - b) for a, b in zip(g.cycle.p_d, feet, strict=True))
     if free_travel > 0:
         assert free_travel <= moved < free_travel + 0.001
@@ -346,7 +347,7 @@ def test_the_distance_law_moves_a_foot_no_faster_than_an_approach(model: RobotMo
     g.cycle.p_d = list(feet)
     step = g.plan.approach_step
     for n in range(1, 6):
-        g._regulate(feet, support, [0.0] * 18)
+        g.hold.regulate(feet, support, [0.0] * 18)
         moved = [abs(g.cycle.p_d[3 * leg] - feet[3 * leg]) for leg in range(6)]
         assert max(moved) == pytest.approx(n * step, rel=1e-9)  # the law acts, at that pace
 
@@ -462,12 +463,12 @@ def test_the_height_law_presses_past_r_only_in_a_swing_that_waited_for_reach(
     feet, support = g._tk.forward(q1)
     ladder = LadderEstimate(feet[0], 0.0, 0.0, feet[2] + 0.010, 0.0, 1.0, 0.3)
     monkeypatch.setattr(Planner, "ladder", lambda *_: ladder)
-    monkeypatch.setattr(ClimbGait, "_hold_height", lambda _: feet[2])
+    monkeypatch.setattr(HoldLaw, "hold_height", lambda _: feet[2])
     g.cycle.p_d = list(feet)
     g.cycle.role[2] = LegRole.SWING
     g.move.reach_wait = waited
     e = [-0.025 if k % 3 == 2 else 0.0 for k in range(18)]
-    g._regulate(feet, support, e)
+    g.hold.regulate(feet, support, e)
     up = [leg for leg in range(6) if leg != 2 and support[2 * leg + 1] >= 0.5]
     assert up == [3]  # at the lift's end only leg 3's U points up
     down = [leg for leg in range(6) if leg != 2 and support[2 * leg + 1] <= -0.5]

@@ -12,6 +12,7 @@ from asterisk_logs.analysis.lift import lift_postures
 from asterisk_logs.controllers import make_controller
 from asterisk_logs.errors import ParameterError
 from asterisk_logs.gait.climb import ClimbGait, GaitParams
+from asterisk_logs.gait.holding import HoldLaw
 from asterisk_logs.gait.planning import Planner
 from asterisk_logs.gait.pose import turn_foot, yaw_seen
 from asterisk_logs.gait.swing import LadderEstimate
@@ -104,7 +105,7 @@ def test_the_hold_law_turns_the_feet_against_the_yaw(
     x_y = math.tan(math.radians(8.0))
     ladder = LadderEstimate(feet[0], x_y, 0.0, feet[2], 0.0, 1.0, 0.3)
     monkeypatch.setattr(Planner, "ladder", lambda *_: ladder)
-    monkeypatch.setattr(ClimbGait, "_hold_height", lambda _: ladder.at(0, 0.0)[1])  # no sag
+    monkeypatch.setattr(HoldLaw, "hold_height", lambda _: ladder.at(0, 0.0)[1])  # no sag
     g.cycle.p_d = list(feet)
     for leg in range(6):  # every hook loaded, 3 mm towards its U's base
         g.cycle.p_d[3 * leg] -= 0.003 * support[2 * leg]
