@@ -126,7 +126,7 @@ def test_a_seated_leg_turns_back_and_the_pair_waits_for_it(
     for _ in range(15):
         g.step(q)
     foot = (g.cycle.p_d[3], g.cycle.p_d[5])
-    g.mover._seated(1, 0.0, foot)
+    g.mover.approach._seated(1, 0.0, foot)
     g.cycle.pair_at = 2  # the pair is done but for the turn back
     assert g.cycle.j1_goal == {1: home}
     for _ in range(5):
