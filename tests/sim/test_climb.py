@@ -71,9 +71,10 @@ def test_the_climb_is_deterministic(model: RobotModel, two_rungs: SimRun) -> Non
 
 
 #: Climbs that meet the criteria on two BLAS kernels (OPENBLAS_CORETYPE Haswell and
-#: Sandybridge, benchmarks/robustness.py): with the ideal servo law every verdict of the grid
-#: agrees between kernels; with the realistic law some flip, and none of those is here.
+#: Sandybridge, benchmarks/robustness.py; the runs differ between the kernels, the verdicts not).
+#: 350 mm (proposed, realistic) needs the roll prior centred on the last six-hook roll.
 ROBUST_CLIMBS = [
+    ("proposed", 0.35, True, None),
     ("proposed", 0.25, False, None),
     ("proposed", 0.30, False, None),
     ("previous-text", 0.25, False, None),
