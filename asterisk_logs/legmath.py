@@ -107,7 +107,11 @@ class TickKinematics:
 
     def foot(self, leg: int, q: Flat) -> Flat:
         """Foot position (3) [m] of one leg from the 18 angles."""
-        return self._forward(self._legs[leg : leg + 1], q[3 * leg : 3 * leg + 3], False)[0]
+        return self.leg_foot(leg, q[3 * leg : 3 * leg + 3])
+
+    def leg_foot(self, leg: int, q: Flat) -> Flat:
+        """Foot position (3) [m] of one leg from its 3 angles."""
+        return self._forward(self._legs[leg : leg + 1], q, False)[0]
 
     def _forward(
         self, legs: tuple[tuple[float, float, float, float], ...], q: Flat, with_support: bool
@@ -154,6 +158,29 @@ class TickKinematics:
         Branch choice, reach and range handling as ``Kinematics.inverse`` (its docstring);
         ``planar``: J1 held at ``q1_ref``, the targets taken in those leg planes.
         """
+        return self._inverse(self._legs, targets, q1_ref, planar)
+
+    def leg_inverse(
+        self, leg: int, target: Flat, q1_ref: float, planar: bool = False
+    ) -> tuple[Flat, bool]:
+        """:meth:`inverse` of one leg: its clamped angles (3) for its foot target (3), and
+        whether it reaches it (the same bits as that leg's part of :meth:`inverse`)."""
+        q, ok = self._inverse(self._legs[leg : leg + 1], target, [q1_ref], planar)
+        return q, ok[0] == 1.0
+
+    def leg_support(self, leg: int, q: Flat) -> tuple[float, float]:
+        """Supporting direction (s_dx, s_dz) of one leg at its angles ``q`` (3)."""
+        support = self._forward(self._legs[leg : leg + 1], q, True)[1]
+        return support[0], support[1]
+
+    def _inverse(
+        self,
+        legs: tuple[tuple[float, float, float, float], ...],
+        targets: Flat,
+        q1_ref: Flat,
+        planar: bool,
+    ) -> tuple[Flat, Flat]:
+        """The inverse kinematics of ``legs`` for their targets (3 per leg)."""
         l1, l2, l3 = self._l1, self._l2, self._l3
         l2_sq, l3_sq = self._c3_num
         den = self._c3_den
@@ -170,7 +197,7 @@ class TickKinematics:
         sqrt_, atan2_, acos_ = sqrt, atan2, acos
         # Wrapping to [-π, π) and clamping written out inline: this loop is a third of a step.
         for (phi, j1_y, j1_z, _), px, py, pz, ref in zip(
-            self._legs, targets[0::3], targets[1::3], targets[2::3], q1_ref, strict=True
+            legs, targets[0::3], targets[1::3], targets[2::3], q1_ref, strict=True
         ):
             dy = py - j1_y
             dz = pz - j1_z

@@ -53,12 +53,15 @@ class Planner:
     def reached(self, leg: int, point: tuple[float, float] | None) -> tuple[float, float]:
         """The foot the leg reaches for ``point`` (the IK clamps it into the workspace)."""
         assert point is not None
-        targets = list(self.cycle.p_d)
-        targets[3 * leg] = point[0]
-        targets[3 * leg + 2] = point[1]
-        q, _ = self.tk.inverse(targets, self.cycle.q_cmd[0::3], self._planar)
-        foot = self.tk.foot(leg, q)
+        q, _ = self._leg_inverse(leg, point)
+        foot = self.tk.leg_foot(leg, q)
         return foot[0], foot[2]
+
+    def _leg_inverse(self, leg: int, point: tuple[float, float]) -> tuple[Flat, bool]:
+        """The leg's angles (3) for its foot at ``point`` (x, z) at its command's y, and
+        whether it reaches it."""
+        target = [point[0], self.cycle.p_d[3 * leg + 1], point[1]]
+        return self.tk.leg_inverse(leg, target, self.cycle.q_cmd[3 * leg], self._planar)
 
     def hook_point(
         self, leg: int, rung: tuple[float, float], s: float, only_reachable: bool = True
@@ -154,20 +157,13 @@ class Planner:
 
     def posture_support(self, leg: int, point: tuple[float, float]) -> tuple[float, float]:
         """Supporting direction (x, z) of the leg with its foot at ``point``."""
-        targets = list(self.cycle.p_d)
-        targets[3 * leg] = point[0]
-        targets[3 * leg + 2] = point[1]
-        q, _ = self.tk.inverse(targets, self.cycle.q_cmd[0::3], self._planar)
-        _, support = self.tk.forward(q)
-        return support[2 * leg], support[2 * leg + 1]
+        q, _ = self._leg_inverse(leg, point)
+        return self.tk.leg_support(leg, q)
 
     def reachable(self, leg: int, point: tuple[float, float], bend: float = 0.0) -> bool:
         """The leg reaches ``point`` (with its knee bent at least ``bend`` [rad])."""
-        targets = list(self.cycle.p_d)
-        targets[3 * leg] = point[0]
-        targets[3 * leg + 2] = point[1]
-        q, ok = self.tk.inverse(targets, self.cycle.q_cmd[0::3], self._planar)
-        return ok[leg] == 1.0 and abs(q[3 * leg + 2]) >= bend
+        q, ok = self._leg_inverse(leg, point)
+        return ok and abs(q[2]) >= bend
 
     def plan_swing(self, leg: int, feet: Flat, e: Flat, support: Flat) -> None:
         """The swing from the leg's command to its rung; a wait where the rung is out of

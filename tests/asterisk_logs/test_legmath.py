@@ -59,3 +59,26 @@ def test_inverse_of_the_lift_is_exact_enough() -> None:
         rows, ok = TK.inverse(K.forward(q).ravel().tolist(), q[:, 0].tolist())
         np.testing.assert_allclose(np.reshape(rows, (6, 3)), q, rtol=0, atol=1e-9)
         assert all(v == 1.0 for v in ok)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    spread=st.sampled_from([0.0, 0.05, 0.4]),
+    planar=st.booleans(),
+)
+def test_one_leg_is_that_legs_part_of_all_six_to_the_bit(
+    seed: int, spread: float, planar: bool
+) -> None:
+    """leg_inverse, leg_foot and leg_support (the gait's one-leg questions) give the bits of
+    that leg's part of inverse and forward."""
+    rng = np.random.default_rng(seed)
+    target = (K.forward(_q(seed)) + rng.normal(0.0, spread, (6, 3))).ravel().tolist()
+    ref = rng.uniform(K.q_min[0], K.q_max[0], 6).tolist()
+    rows, ok = TK.inverse(target, ref, planar)
+    feet, support = TK.forward(rows)
+    for leg in range(6):
+        q, reached = TK.leg_inverse(leg, target[3 * leg : 3 * leg + 3], ref[leg], planar)
+        assert q == rows[3 * leg : 3 * leg + 3] and reached == (ok[leg] == 1.0)
+        assert TK.leg_foot(leg, q) == feet[3 * leg : 3 * leg + 3]
+        assert TK.leg_support(leg, q) == (support[2 * leg], support[2 * leg + 1])
