@@ -2,7 +2,8 @@
 leg's role and rung, the commands) and the move of the one leg in transfer (:class:`Move`).
 
 :class:`asterisk_logs.gait.climb.ClimbGait` owns one of each and hands them to its planner
-(:mod:`asterisk_logs.gait.planning`) and its leg mover (:mod:`asterisk_logs.gait.transfer`);
+(:mod:`asterisk_logs.gait.planning`), its leg mover (:mod:`asterisk_logs.gait.transfer`, with
+its :mod:`asterisk_logs.gait.approach`) and its hold law (:mod:`asterisk_logs.gait.holding`);
 ``reset`` starts both afresh. Units: m, samples; points are (x, z) in the body frame.
 """
 
@@ -65,8 +66,9 @@ class Cycle:
     #: Legs whose J1 turns (``align_roll``): leg -> the J1 command it goes to [rad]; while
     #: listed, the leg's command is kept in its turned plane.
     j1_goal: dict[int, float] = field(default_factory=dict)
-    #: The body's roll against the ladder (the estimate's z_y [1]) when all six hooks last
-    #: held: the centre of the estimate's roll prior while a leg is off its rung.
+    #: The body's roll against the ladder (the estimate's z_y [1]) as the six hooks showed it
+    #: when all last held (each such sample's fit, its prior centred on the roll noted before):
+    #: the centre of the estimate's roll prior.
     roll: float = 0.0
     #: Holding legs that let their internal load go (phase 1).
     squeezers: set[int] = field(default_factory=set)

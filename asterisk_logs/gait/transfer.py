@@ -48,7 +48,8 @@ class LegTransfer:
         self.move_leg(pair[self.cycle.pair_at], feet, support, e)
 
     def move_leg(self, leg: int, feet: Flat, support: Flat, e: Flat) -> None:
-        """One sample of the leg's move (to its next rung, or back onto its own: _reseat)."""
+        """One sample of the leg's move (to its next rung, or back onto its own in phase 1's
+        reseat)."""
         role = self.cycle.role[leg]
         g = self.gait
         i = 3 * leg

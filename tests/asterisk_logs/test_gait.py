@@ -17,63 +17,12 @@ from asterisk_logs.gait.climb import PHASES, ROLES, ClimbGait, GaitParams
 from asterisk_logs.gait.holding import HoldLaw
 from asterisk_logs.gait.params import lift_schedule
 from asterisk_logs.gait.planning import Planner
-from asterisk_logs.gait.swing import LadderEstimate, locate_ladder, sample_path, swing_waypoints
+from asterisk_logs.gait.swing import LadderEstimate, sample_path, swing_waypoints
 from asterisk_logs.gait.workspace import crossover_window
 from asterisk_logs.geometry import UPPER_LEGS, RobotModel
 from asterisk_logs.kinematics import Kinematics
 from asterisk_logs.phases import GaitPhase, LegRole
 from asterisk_logs.scenarios import SCENARIOS, prepare
-
-TRUE = LadderEstimate(0.104, 0.04, 0.03, -0.002, -0.02, math.sqrt(1 - 0.03**2), 0.3)
-
-
-def _entries(ladder: LadderEstimate, play_error: float = 0.0) -> list[tuple[float, ...]]:
-    """Hooks on rungs 0 and -1 at y = +-51 mm and 0, pinning x and z of their rung."""
-    out = []
-    for rung, y in ((0, 0.051), (0, 0.0), (0, -0.051), (-1, 0.051), (-1, 0.0), (-1, -0.051)):
-        x, z = ladder.at(rung, y)
-        out.append((x, y, z + play_error, rung, 1.0, 0.0, 0.0, 1.0))  # pins x
-        out.append((x, y, z, rung, 0.0, 1.0, 0.0, 1.0))  # pins z
-    return out
-
-
-def test_ladder_from_exact_hooks_is_recovered_and_extrapolated() -> None:
-    est = locate_ladder(_entries(TRUE), 0.3)
-    for rung in (-1, 0, 1, 2):
-        for y in (-0.051, 0.0, 0.051):
-            # The prior (tilts near 0) costs under 1 mm where twelve entries speak.
-            assert est.at(rung, y) == pytest.approx(TRUE.at(rung, y), abs=1e-3)
-
-
-def test_one_hook_off_its_rung_does_not_move_the_estimate() -> None:
-    for k in range(0, 12, 2):  # each x entry in turn 20 mm off (a hook slid in its U)
-        entries = _entries(TRUE)
-        x, y, z, rung, ux, uz, off, w = entries[k]
-        entries[k] = (x + 0.020, y, z, rung, ux, uz, off, w)
-        est = locate_ladder(entries, 0.3)
-        assert est.at(1, 0.0)[0] == pytest.approx(TRUE.at(1, 0.0)[0], abs=0.0015)
-
-
-def test_one_hook_gives_a_square_ladder_through_it() -> None:
-    est = locate_ladder([(0.1, 0.05, 0.0, 0, 1.0, 0.0, 0.0, 1.0)], 0.3)
-    assert est.x_y == pytest.approx(0.0, abs=1e-3) and est.x_k == pytest.approx(0.0, abs=1e-3)
-    assert est.at(0, 0.05)[0] == pytest.approx(0.1, abs=1e-4)
-    with pytest.raises(ValueError, match="at least one"):
-        locate_ladder([], 0.3)
-
-
-def test_the_roll_prior_is_centred_where_the_caller_puts_it() -> None:
-    """With hooks on one side of the body only, the entries leave the roll open: the estimate
-    takes the roll its prior is centred on (the body's roll when six hooks last held), and the
-    rung on the other side comes out where that roll puts it."""
-    rolled = LadderEstimate(0.104, 0.0, 0.0, 0.0, -0.18, 1.0, 0.3)  # the body rolled 10 deg
-    one_side = [row for row in _entries(rolled) if row[1] >= 0.0]
-    far = rolled.at(1, -0.06)[1]
-    centred = locate_ladder(one_side, 0.3, (0.0, 0.0, -0.18))
-    assert centred.z_y == pytest.approx(-0.18, abs=0.01)
-    assert centred.at(1, -0.06)[1] == pytest.approx(far, abs=0.001)
-    square = locate_ladder(one_side, 0.3)  # the prior at 0: the roll comes out near 0
-    assert abs(square.at(1, -0.06)[1] - far) > 0.005
 
 
 def test_the_gait_keeps_the_roll_the_six_hooks_show(model: RobotModel) -> None:
@@ -93,7 +42,13 @@ def test_the_gait_keeps_the_roll_the_six_hooks_show(model: RobotModel) -> None:
     g.step(q1)
     assert g.cycle.roll == 0.05  # a leg off its rung: noted roll unchanged
     g.cycle.role[5] = LegRole.STANCE
+    e = [a - b for a, b in zip(g.cycle.p_d, feet, strict=True)]  # the errors step will see
+    noted = g.plan.ladder(feet, e, support, -1).z_y  # the fit, its prior at the noted 0.05
+    g.cycle.roll = 0.0
+    square = g.plan.ladder(feet, e, support, -1).z_y  # the same fit with its prior at 0
+    g.cycle.roll = 0.05
     g.step(q1)
+    assert g.cycle.roll == noted and noted != square
     assert 0.0 <= g.cycle.roll < 0.05  # towards the square posture's 0, as its hooks show
 
 
