@@ -110,7 +110,7 @@ class Planner:
         (0.01: the rung may sit anywhere in the U's channel). The roll's prior is the roll the
         six hooks showed when all last held (:attr:`Cycle.roll`): the hooks lie within 70 mm
         of the body's centre line, so with a side leg off its rung and the other side's lower
-        hook unloaded the entries leave the roll open, and the body rolls up to 11 deg in a
+        hook unloaded the entries barely fix the roll, and the body rolls up to 11 deg in a
         cycle (350 mm); yaw and pitch stay centred on 0 (the pose law turns the yaw back on the
         estimate, and a prior that followed it would hold the turn it is to undo).
         """

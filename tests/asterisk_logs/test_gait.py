@@ -28,7 +28,7 @@ from asterisk_logs.scenarios import SCENARIOS, prepare
 def test_the_gait_keeps_the_roll_the_six_hooks_show(model: RobotModel) -> None:
     """Each sample on which every hook holds, the gait notes the roll of the ladder they show;
     while a leg is off its rung that roll is the estimate's prior, so the unloaded hooks (which
-    leave the roll open) keep it."""
+    barely fix the roll) keep it."""
     g = _holding(model, seat_travel=0.0)
     q1 = lift_postures(model, 2).q[1]
     feet, support = g._tk.forward(q1.ravel().tolist())
